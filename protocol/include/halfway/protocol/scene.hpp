@@ -1,0 +1,155 @@
+#pragma once
+
+// The scene of protocol.md section 2 as plain values: no GL, no I/O. A `scene` returned by
+// parse_scene() is complete and valid: defaults are filled in, material names are resolved
+// into each object, transforms are composed into one matrix, and every semantic rule and
+// limit has been checked. Later layers never re-validate it.
+
+#include <glm/glm.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace halfway::protocol {
+
+using rgba = glm::dvec4; // colours: RGBA, an RGB array in JSON means alpha 1
+
+struct image_options {
+    std::uint32_t width = 512;
+    std::uint32_t height = 512;
+    rgba background{0, 0, 0, 1}; // each component in [0, 1]
+    std::uint32_t samples = 1;   // 1, 2, 4 or 8
+};
+
+enum class projection_kind { perspective, orthographic };
+
+struct camera {
+    glm::dvec3 eye{0, 0, 3};
+    glm::dvec3 at{0, 0, 0};
+    glm::dvec3 up{0, 1, 0};
+    projection_kind projection = projection_kind::perspective;
+    double fovy = 45; // degrees, perspective only
+    double near_plane = 0.1;
+    double far_plane = 100;
+    // Orthographic only, eye space; parse_scene fills the defaults -aspect, aspect, -1, 1.
+    double left = -1, right = 1, bottom = -1, top = 1;
+};
+
+enum class shading_mode { vertex, fragment };
+enum class lighting_model { blinn_phong, phong };
+enum class light_frame { world, eye };
+
+struct spotlight {
+    glm::dvec3 direction{0, 0, -1}; // non-zero, in the light's frame
+    double cutoff = 180;            // degrees, [0, 90]; 180 never reaches a parsed scene
+    double exponent = 0;
+};
+
+struct light {
+    glm::dvec4 position{0, 0, 1, 0}; // homogeneous; w == 0: directional from (x, y, z)
+    light_frame frame = light_frame::world;
+    rgba ambient{0, 0, 0, 1};
+    rgba diffuse{1, 1, 1, 1};
+    rgba specular{1, 1, 1, 1};
+    glm::dvec3 attenuation{1, 0, 0}; // constant, linear, quadratic; [1, 0, 0] when directional
+    // Absent when the light has none, and also when the request said cutoff 180 (no cone),
+    // so the renderer never evaluates a spot term that cannot change the image.
+    std::optional<spotlight> spot;
+
+    bool is_directional() const { return position.w == 0; }
+};
+
+struct material {
+    rgba ambient{0.2, 0.2, 0.2, 1};
+    rgba diffuse{0.8, 0.8, 0.8, 1}; // diffuse.a is the surface alpha, in [0, 1]
+    rgba specular{0, 0, 0, 1};
+    rgba emission{0, 0, 0, 1};
+    double shininess = 0;
+
+    friend bool operator==(const material&, const material&) = default;
+};
+
+// Primitives: parameters and their defaults are documented in docs/scene.md.
+struct sphere {
+    double radius = 1;
+    std::uint32_t slices = 32; // >= 3, around the y axis
+    std::uint32_t stacks = 16; // >= 2, pole to pole
+};
+
+struct box {
+    glm::dvec3 size{1, 1, 1}; // full extents, centred on the origin
+};
+
+struct plane {
+    glm::dvec2 size{2, 2};             // extents along x and z, centred, facing +y
+    std::uint32_t divisions_x = 1;     // >= 1
+    std::uint32_t divisions_z = 1;     // >= 1
+};
+
+struct cylinder {
+    double radius = 0.5;
+    double height = 1; // along y, centred on the origin
+    std::uint32_t slices = 32; // >= 3
+    std::uint32_t stacks = 1;  // >= 1
+    bool caps = true;
+};
+
+struct cone {
+    double radius = 0.5; // of the base, at y = -height / 2; the apex is at y = +height / 2
+    double height = 1;
+    std::uint32_t slices = 32; // >= 3
+    std::uint32_t stacks = 1;  // >= 1
+    bool cap = true;
+};
+
+struct torus {
+    double major_radius = 0.75; // centre of the tube from the y axis
+    double minor_radius = 0.25; // radius of the tube
+    std::uint32_t slices = 48;  // >= 3, around the y axis
+    std::uint32_t stacks = 24;  // >= 3, around the tube
+};
+
+enum class normals_mode { smooth, flat };
+
+// An explicit mesh, already checked: positions.size() is a multiple of 3, every index is in
+// range, every face has at least 3 and at most max_face_vertices indices, and normals (when
+// given) has one finite non-zero normal per position.
+struct explicit_mesh {
+    std::vector<double> positions;         // x0, y0, z0, x1, ...
+    std::vector<std::uint32_t> indices;    // the faces' vertex indices, concatenated
+    std::vector<std::uint32_t> face_sizes; // vertices per face; a "triangles" list gives all 3s
+    std::optional<std::vector<double>> normals;
+    normals_mode mode = normals_mode::smooth;
+
+    std::size_t vertex_count() const { return positions.size() / 3; }
+};
+
+using mesh = std::variant<sphere, box, plane, cylinder, cone, torus, explicit_mesh>;
+
+struct object {
+    mesh shape;
+    material surface;              // resolved: a named material is copied in
+    glm::dmat4 model{1.0};         // the composed transform steps, or the given matrix
+};
+
+enum class compression_preset { fast, balanced, small };
+
+struct output_options {
+    compression_preset compression = compression_preset::fast;
+};
+
+struct scene {
+    image_options image;
+    camera view;
+    shading_mode shading = shading_mode::vertex;
+    lighting_model model = lighting_model::blinn_phong;
+    rgba ambient{0, 0, 0, 1};
+    std::vector<light> lights;
+    std::vector<object> objects;
+    output_options output;
+};
+
+} // namespace halfway::protocol

@@ -1,0 +1,110 @@
+#include <halfway/protocol/mesh_size.hpp>
+
+namespace halfway::protocol {
+
+namespace {
+
+// Overflow-checked arithmetic on counts: a scene may declare slices = 4294967295 and must get
+// too_large, never a wrapped small number.
+struct checked {
+    std::optional<std::uint64_t> value;
+
+    friend checked operator+(checked a, checked b) {
+        std::uint64_t sum = 0;
+        if (!a.value || !b.value || __builtin_add_overflow(*a.value, *b.value, &sum)) {
+            return {std::nullopt};
+        }
+        return {sum};
+    }
+    friend checked operator*(checked a, checked b) {
+        std::uint64_t product = 0;
+        if (!a.value || !b.value || __builtin_mul_overflow(*a.value, *b.value, &product)) {
+            return {std::nullopt};
+        }
+        return {product};
+    }
+    friend checked operator-(checked a, checked b) {
+        if (!a.value || !b.value || *b.value > *a.value) {
+            return {std::nullopt};
+        }
+        return {*a.value - *b.value};
+    }
+};
+
+checked n(std::uint64_t v) { return {v}; }
+
+std::optional<mesh_size> make(checked vertices, checked triangles) {
+    if (!vertices.value || !triangles.value) {
+        return std::nullopt;
+    }
+    return mesh_size{*vertices.value, *triangles.value};
+}
+
+// (stacks + 1) x (slices + 1): a grid with the seam column duplicated, as the sphere of
+// protocol.md section 2 defines it; the same layout serves cylinder, cone and torus sides.
+checked grid_vertices(std::uint64_t slices, std::uint64_t stacks) {
+    return (n(stacks) + n(1)) * (n(slices) + n(1));
+}
+
+std::optional<mesh_size> size_of(const sphere& s) {
+    return make(grid_vertices(s.slices, s.stacks), n(2) * n(s.slices) * (n(s.stacks) - n(1)));
+}
+
+std::optional<mesh_size> size_of(const box&) { return mesh_size{24, 12}; }
+
+std::optional<mesh_size> size_of(const plane& p) {
+    return make((n(p.divisions_x) + n(1)) * (n(p.divisions_z) + n(1)),
+                n(2) * n(p.divisions_x) * n(p.divisions_z));
+}
+
+// A cap: a centre vertex and slices + 1 rim vertices (seam duplicated), slices triangles.
+checked cap_vertices(std::uint64_t slices) { return n(slices) + n(2); }
+
+std::optional<mesh_size> size_of(const cylinder& c) {
+    const checked caps = n(c.caps ? 2 : 0);
+    return make(grid_vertices(c.slices, c.stacks) + caps * cap_vertices(c.slices),
+                n(2) * n(c.slices) * n(c.stacks) + caps * n(c.slices));
+}
+
+std::optional<mesh_size> size_of(const cone& c) {
+    // The apex row of quads loses one zero-area triangle each, like the sphere's poles.
+    const checked caps = n(c.cap ? 1 : 0);
+    return make(grid_vertices(c.slices, c.stacks) + caps * cap_vertices(c.slices),
+                n(c.slices) * (n(2) * n(c.stacks) - n(1)) + caps * n(c.slices));
+}
+
+std::optional<mesh_size> size_of(const torus& t) {
+    return make(grid_vertices(t.slices, t.stacks), n(2) * n(t.slices) * n(t.stacks));
+}
+
+std::optional<mesh_size> size_of(const explicit_mesh& m) {
+    checked corners = n(0);
+    checked triangles = n(0);
+    for (std::uint32_t face : m.face_sizes) {
+        corners = corners + n(face);
+        triangles = triangles + (n(face) - n(2));
+    }
+    // Flat mode gives every face its own copies of its corners.
+    return make(m.mode == normals_mode::flat ? corners : n(m.vertex_count()), triangles);
+}
+
+} // namespace
+
+std::optional<mesh_size> drawn_size(const mesh& shape) {
+    return std::visit([](const auto& s) { return size_of(s); }, shape);
+}
+
+std::optional<std::uint64_t> tessellation(const mesh& shape) {
+    struct visitor {
+        checked operator()(const sphere& s) const { return n(s.slices) * n(s.stacks); }
+        checked operator()(const cylinder& c) const { return n(c.slices) * n(c.stacks); }
+        checked operator()(const cone& c) const { return n(c.slices) * n(c.stacks); }
+        checked operator()(const torus& t) const { return n(t.slices) * n(t.stacks); }
+        checked operator()(const plane& p) const { return n(p.divisions_x) * n(p.divisions_z); }
+        checked operator()(const box&) const { return n(0); }
+        checked operator()(const explicit_mesh&) const { return n(0); }
+    };
+    return std::visit(visitor{}, shape).value;
+}
+
+} // namespace halfway::protocol

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# The two commands of the README:
+#   ./run.sh serve   install what is missing, build, and start the main job
+#   ./run.sh test    install what is missing, build (warnings are errors), run every test tier,
+#                    then the unit tier again under ASan + UBSan, and check formatting
+# Works on a fresh Debian 12 as root (or with sudo); re-running is fast once all is present.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+# Debian 12 packages the build and the tests need. One list, so `serve` and `test` agree.
+packages=(
+    ca-certificates cmake ninja-build g++ git pkg-config
+    nlohmann-json3-dev libglm-dev libgtest-dev
+    python3 python3-jsonschema
+    clang-format-14
+)
+
+log() { printf '==> %s\n' "$*" >&2; }
+
+install_missing() {
+    local missing=()
+    for package in "${packages[@]}"; do
+        if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q 'install ok installed'; then
+            missing+=("$package")
+        fi
+    done
+    if [ ${#missing[@]} -eq 0 ]; then
+        return
+    fi
+    log "installing ${missing[*]}"
+    local sudo=()
+    if [ "$(id -u)" -ne 0 ]; then
+        sudo=(sudo)
+    fi
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        "${missing[@]}" >/dev/null
+}
+
+jobs=$(nproc)
+
+# build DIR [extra cmake args...]
+build() {
+    local dir=$1
+    shift
+    cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" >/dev/null
+    cmake --build "$dir" --parallel "$jobs"
+}
+
+check_format() {
+    local files
+    mapfile -t files < <(git ls-files '*.cpp' '*.hpp' 2>/dev/null || true)
+    if [ ${#files[@]} -eq 0 ]; then
+        mapfile -t files < <(find protocol renderer tools tests -name '*.cpp' -o -name '*.hpp')
+    fi
+    log "checking clang-format-14 on ${#files[@]} files"
+    clang-format-14 --dry-run -Werror "${files[@]}"
+}
+
+case "${1:-}" in
+serve)
+    install_missing
+    build build
+    # Until the renderer and the daemon exist (issues 3 and 4), the main job is the scene
+    # library itself: the embedded default scene, validated, in canonical form, and its hash.
+    log "the embedded default scene, canonical form:"
+    ./build/tools/halfway validate --default
+    log "content hash: $(./build/tools/halfway validate --hash --default)"
+    log "validate your own scene: ./build/tools/halfway validate scene.json"
+    ;;
+test)
+    install_missing
+    check_format
+    log "build with warnings as errors"
+    build build -DHALFWAY_WERROR=ON
+    log "all tiers"
+    ctest --test-dir build --output-on-failure --parallel "$jobs"
+    log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer"
+    build build-asan -DHALFWAY_WERROR=ON -DHALFWAY_SANITIZE=ON
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+        ctest --test-dir build-asan --output-on-failure --parallel "$jobs" -L unit
+    ;;
+*)
+    echo "usage: $0 serve|test" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,33 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(halfway_tests_dir "${CMAKE_CURRENT_SOURCE_DIR}")
+
+# halfway_add_gtest(name TIER unit|gl|integration SOURCES ... LIBS ...)
+# Every test carries its tier as a CTest label: `ctest -L unit` runs the no-GL tier.
+function(halfway_add_gtest name)
+    cmake_parse_arguments(arg "" "TIER" "SOURCES;LIBS" ${ARGN})
+    add_executable(${name} ${arg_SOURCES})
+    target_link_libraries(${name} PRIVATE ${arg_LIBS} GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE
+        HALFWAY_TEST_DATA_DIR="${halfway_tests_dir}/data"
+        HALFWAY_SOURCE_DIR="${halfway_tests_dir}/..")
+    halfway_target_defaults(${name})
+    gtest_discover_tests(${name} PROPERTIES LABELS ${arg_TIER} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(unit)
+
+# Script tiers run with Debian's python3 (/usr/bin/python3), the one python3-jsonschema serves;
+# a python3 earlier on PATH (pyenv, venvs) may not have it.
+set(HALFWAY_PYTHON /usr/bin/python3 CACHE FILEPATH "python3 with Debian's python3-* packages")
+
+# The JSON Schema and the parser must agree on every corpus scene and on mutants of them.
+add_test(NAME scene_schema_agreement
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/schema/check_schema.py
+                 $<TARGET_FILE:halfway>)
+set_tests_properties(scene_schema_agreement PROPERTIES LABELS unit TIMEOUT 300)
+
+# The command-line tool as a person uses it: files, stdin, exit codes, problem documents.
+add_test(NAME cli COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_cli.py
+                          $<TARGET_FILE:halfway>)
+set_tests_properties(cli PROPERTIES LABELS integration TIMEOUT 120)

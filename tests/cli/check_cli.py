@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""The `halfway validate` command as a person at a shell uses it.
+
+usage: check_cli.py PATH_TO_HALFWAY
+Prints 'cli: N passed, M failed' and exits non-zero on any failure.
+"""
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+halfway = sys.argv[1]
+passed = failed = 0
+
+
+def run(*args, stdin=None):
+    return subprocess.run([halfway, *args], input=stdin, capture_output=True, text=True,
+                          timeout=60)
+
+
+def check(name, condition, context=""):
+    global passed, failed
+    if condition:
+        passed += 1
+    else:
+        failed += 1
+        print(f"FAIL {name}\n{context}", file=sys.stderr)
+
+
+# An invalid scene on the command line: exit 1, problem document on stderr, nothing on stdout.
+with tempfile.TemporaryDirectory() as tmp:
+    bad = Path(tmp) / "bad.json"
+    bad.write_text('{"objects": [{"mesh": {"sphere": {"radius": -2}}}]}')
+    r = run("validate", str(bad))
+    check("invalid exits 1", r.returncode == 1, r.stderr)
+    check("invalid prints nothing on stdout", r.stdout == "", r.stdout)
+    try:
+        problem = json.loads(r.stderr)
+    except json.JSONDecodeError as e:
+        problem = {}
+        check("problem document is JSON", False, f"{e}: {r.stderr}")
+    check("problem code", problem.get("code") == "invalid_value", r.stderr)
+    check("problem pointer", problem.get("pointer") == "/objects/0/mesh/sphere/radius", r.stderr)
+    check("problem status", problem.get("status") == 400, r.stderr)
+    check("problem type", problem.get("type") == "/errors/invalid_value", r.stderr)
+    check("problem title", isinstance(problem.get("title"), str), r.stderr)
+
+    good = Path(tmp) / "good.json"
+    good.write_text('{"objects": [{"mesh": {"sphere": {}}}]}')
+    r = run("validate", str(good))
+    check("valid exits 0", r.returncode == 0, r.stderr)
+    canonical = json.loads(r.stdout)
+    check("canonical form has defaults", canonical["image"]["width"] == 512, r.stdout)
+    # The canonical form printed is itself a valid scene with the same hash.
+    respelled = Path(tmp) / "canonical.json"
+    respelled.write_text(r.stdout)
+    h1 = run("validate", "--hash", str(good)).stdout.strip()
+    h2 = run("validate", "--hash", str(respelled)).stdout.strip()
+    check("hash is sha256", h1.startswith("sha256:") and len(h1) == 71, h1)
+    check("canonical form keeps the hash", h1 == h2, f"{h1} {h2}")
+
+    r = run("validate", "--jsonl", str(good), str(bad))
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    check("jsonl exit 1 when one is invalid", r.returncode == 1)
+    check("jsonl one line per file", [l["valid"] for l in lines] == [True, False], r.stdout)
+    check("jsonl carries the problem", lines[1]["problem"]["code"] == "invalid_value", r.stdout)
+
+    r = run("validate", "--max-tessellation=100", str(good))
+    check("limits are flags", r.returncode == 1 and json.loads(r.stderr)["code"] == "too_large",
+          r.stderr)
+    r = run("validate", "--max-tessellation=abc", str(good))
+    check("a bad limit value is a usage error", r.returncode == 2, r.stderr)
+    r = run("validate", str(Path(tmp) / "missing.json"))
+    check("an unreadable file is a usage error", r.returncode == 2, r.stderr)
+
+r = run("validate", stdin='{"objects": [], "camera": {"eye": [0, 0, 0], "at": [0, 0, 0]}}')
+check("stdin is read by default", r.returncode == 1 and
+      json.loads(r.stderr)["code"] == "degenerate_camera", r.stderr)
+r = run("validate", "--default")
+check("the embedded default scene is valid", r.returncode == 0, r.stderr)
+r = run("frobnicate")
+check("an unknown command is a usage error", r.returncode == 2)
+r = run("validate", "--help")
+check("help lists the limits", r.returncode == 0 and "--max-width" in r.stdout, r.stdout)
+
+print(f"cli: {passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
