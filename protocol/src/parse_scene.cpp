@@ -525,6 +525,10 @@ camera scene_reader::read_camera(const json& value, const image_options& image) 
 
 void scene_reader::check_camera_basis(const camera& view) {
     const glm::dvec3 forward = view.at - view.eye;
+    if (!std::isfinite(forward.x) || !std::isfinite(forward.y) || !std::isfinite(forward.z)) {
+        report(error_code::degenerate_camera, "at - eye overflows a double");
+        return;
+    }
     const double scale = std::max(glm::length(view.eye), glm::length(view.at));
     const auto f = unit_direction(forward);
     // A separation below 1e-12 of the coordinates' size is rounding, not a direction.
@@ -1103,7 +1107,20 @@ std::optional<glm::dmat4> scene_reader::read_transform(const json& value) {
             steps.push_back(*step);
         }
     }
-    return clean_since(start) ? std::optional(compose(steps)) : std::nullopt;
+    if (!clean_since(start)) {
+        return std::nullopt;
+    }
+    const glm::dmat4 model = compose(steps);
+    for (int column = 0; column < 4; ++column) {
+        for (int row = 0; row < 4; ++row) {
+            if (!std::isfinite(model[column][row])) {
+                report(error_code::invalid_value,
+                       "the steps compose to a matrix that overflows a double");
+                return std::nullopt;
+            }
+        }
+    }
+    return model;
 }
 
 std::optional<transform_step> scene_reader::read_step(const json& value) {
@@ -1164,10 +1181,8 @@ std::optional<glm::dmat4> scene_reader::read_matrix(const json& value) {
         return std::nullopt;
     }
     glm::dmat4 m;
-    for (int column = 0; column < 4; ++column) {
-        for (int row = 0; row < 4; ++row) {
-            m[column][row] = (*elements)[static_cast<std::size_t>(4 * column + row)];
-        }
+    for (std::size_t i = 0; i < 16; ++i) {
+        m[static_cast<int>(i / 4)][static_cast<int>(i % 4)] = (*elements)[i];
     }
     return m;
 }
