@@ -1,7 +1,7 @@
+#include "enum_names.hpp"
+
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/sha256.hpp>
-
-#include "enum_names.hpp"
 
 namespace halfway::protocol {
 
@@ -10,7 +10,9 @@ namespace {
 using json = nlohmann::json;
 
 // -0 and 0 draw the same; the canonical form writes both as 0.
-json number(double value) { return value == 0 ? 0.0 : value; }
+json number(double value) {
+    return value == 0 ? 0.0 : value;
+}
 
 template <typename Vector>
 json numbers(const Vector& v) {
@@ -30,18 +32,18 @@ json numbers(const std::vector<double>& values) {
 }
 
 json to_json(const material& m) {
-    return {{"ambient", numbers(m.ambient)},   {"diffuse", numbers(m.diffuse)},
-            {"specular", numbers(m.specular)}, {"emission", numbers(m.emission)},
+    return {{"ambient", numbers(m.ambient)},
+            {"diffuse", numbers(m.diffuse)},
+            {"specular", numbers(m.specular)},
+            {"emission", numbers(m.emission)},
             {"shininess", number(m.shininess)}};
 }
 
 json to_json(const camera& c) {
-    json out{{"eye", numbers(c.eye)},
-             {"at", numbers(c.at)},
-             {"up", numbers(c.up)},
-             {"projection", name_of(projection_names, c.projection)},
-             {"near", number(c.near_plane)},
-             {"far", number(c.far_plane)}};
+    json out{
+        {"eye", numbers(c.eye)},        {"at", numbers(c.at)},
+        {"up", numbers(c.up)},          {"projection", name_of(projection_names, c.projection)},
+        {"near", number(c.near_plane)}, {"far", number(c.far_plane)}};
     if (c.projection == projection_kind::perspective) {
         out["fovy"] = number(c.fovy);
     } else {
@@ -54,9 +56,9 @@ json to_json(const camera& c) {
 }
 
 json to_json(const light& l) {
-    json out{{"position", numbers(l.position)},       {"frame", name_of(frame_names, l.frame)},
-             {"ambient", numbers(l.ambient)},         {"diffuse", numbers(l.diffuse)},
-             {"specular", numbers(l.specular)},       {"attenuation", numbers(l.attenuation)}};
+    json out{{"position", numbers(l.position)}, {"frame", name_of(frame_names, l.frame)},
+             {"ambient", numbers(l.ambient)},   {"diffuse", numbers(l.diffuse)},
+             {"specular", numbers(l.specular)}, {"attenuation", numbers(l.attenuation)}};
     if (l.spot) {
         out["spot"] = {{"direction", numbers(l.spot->direction)},
                        {"cutoff", number(l.spot->cutoff)},
@@ -67,22 +69,29 @@ json to_json(const light& l) {
 
 struct mesh_to_json {
     json operator()(const sphere& s) const {
-        return {{"sphere", {{"radius", number(s.radius)}, {"slices", s.slices}, {"stacks", s.stacks}}}};
+        return {
+            {"sphere", {{"radius", number(s.radius)}, {"slices", s.slices}, {"stacks", s.stacks}}}};
     }
     json operator()(const box& b) const { return {{"box", {{"size", numbers(b.size)}}}}; }
     json operator()(const plane& p) const {
-        return {{"plane",
-                 {{"size", numbers(p.size)}, {"divisions", {p.divisions_x, p.divisions_z}}}}};
+        return {
+            {"plane", {{"size", numbers(p.size)}, {"divisions", {p.divisions_x, p.divisions_z}}}}};
     }
     json operator()(const cylinder& c) const {
         return {{"cylinder",
-                 {{"radius", number(c.radius)}, {"height", number(c.height)},
-                  {"slices", c.slices}, {"stacks", c.stacks}, {"caps", c.caps}}}};
+                 {{"radius", number(c.radius)},
+                  {"height", number(c.height)},
+                  {"slices", c.slices},
+                  {"stacks", c.stacks},
+                  {"caps", c.caps}}}};
     }
     json operator()(const cone& c) const {
         return {{"cone",
-                 {{"radius", number(c.radius)}, {"height", number(c.height)},
-                  {"slices", c.slices}, {"stacks", c.stacks}, {"cap", c.cap}}}};
+                 {{"radius", number(c.radius)},
+                  {"height", number(c.height)},
+                  {"slices", c.slices},
+                  {"stacks", c.stacks},
+                  {"cap", c.cap}}}};
     }
     json operator()(const torus& t) const {
         return {{"torus",
@@ -154,7 +163,9 @@ json canonical_json(const scene& value) {
             {"output", {{"compression", name_of(compression_names, value.output.compression)}}}};
 }
 
-std::string canonical_text(const scene& value) { return canonical_json(value).dump(); }
+std::string canonical_text(const scene& value) {
+    return canonical_json(value).dump();
+}
 
 std::string content_hash(const scene& value) {
     return "sha256:" + sha256_hex(canonical_text(value));

@@ -43,9 +43,13 @@ static_assert(table_follows_enum(), "error code table must list the enumerators 
 
 } // namespace
 
-const error_code_info& describe(error_code code) { return table[static_cast<std::size_t>(code)]; }
+const error_code_info& describe(error_code code) {
+    return table[static_cast<std::size_t>(code)];
+}
 
-std::span<const error_code_info> all_error_codes() { return table; }
+std::span<const error_code_info> all_error_codes() {
+    return table;
+}
 
 std::optional<error_code> error_code_from_name(std::string_view name) {
     for (const auto& info : table) {

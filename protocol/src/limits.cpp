@@ -19,8 +19,7 @@ const std::array fields{
                 &limits::max_pixel_samples},
     limit_field{"max_samples", "MSAA samples per pixel (1, 2, 4 or 8)", &limits::max_samples},
     limit_field{"max_vertices", "vertices drawn per scene, all objects", &limits::max_vertices},
-    limit_field{"max_triangles", "triangles drawn per scene, all objects",
-                &limits::max_triangles},
+    limit_field{"max_triangles", "triangles drawn per scene, all objects", &limits::max_triangles},
     limit_field{"max_lights", "lights per scene", &limits::max_lights},
     limit_field{"max_objects", "objects per scene", &limits::max_objects},
     limit_field{"max_materials", "named materials per scene", &limits::max_materials},
@@ -64,7 +63,9 @@ std::string parse_whole(std::string_view text, T& out) {
 
 } // namespace
 
-std::span<const limit_field> limit_fields() { return fields; }
+std::span<const limit_field> limit_fields() {
+    return fields;
+}
 
 std::string set_limit(limits& target, std::string_view name, std::string_view text) {
     for (const auto& field : fields) {
@@ -73,8 +74,7 @@ std::string set_limit(limits& target, std::string_view name, std::string_view te
         }
         const std::string error = std::visit(
             [&](auto member) { return parse_whole(text, target.*member); }, field.member);
-        return error.empty() ? error
-                             : std::string(name) + ": '" + std::string(text) + "' " + error;
+        return error.empty() ? error : std::string(name) + ": '" + std::string(text) + "' " + error;
     }
     return "unknown limit '" + std::string(name) + "'";
 }

@@ -31,7 +31,9 @@ struct checked {
     }
 };
 
-checked n(std::uint64_t v) { return {v}; }
+checked n(std::uint64_t v) {
+    return {v};
+}
 
 std::optional<mesh_size> make(checked vertices, checked triangles) {
     if (!vertices.value || !triangles.value) {
@@ -50,7 +52,9 @@ std::optional<mesh_size> size_of(const sphere& s) {
     return make(grid_vertices(s.slices, s.stacks), n(2) * n(s.slices) * (n(s.stacks) - n(1)));
 }
 
-std::optional<mesh_size> size_of(const box&) { return mesh_size{24, 12}; }
+std::optional<mesh_size> size_of(const box&) {
+    return mesh_size{24, 12};
+}
 
 std::optional<mesh_size> size_of(const plane& p) {
     return make((n(p.divisions_x) + n(1)) * (n(p.divisions_z) + n(1)),
@@ -58,7 +62,9 @@ std::optional<mesh_size> size_of(const plane& p) {
 }
 
 // A cap: a centre vertex and slices + 1 rim vertices (seam duplicated), slices triangles.
-checked cap_vertices(std::uint64_t slices) { return n(slices) + n(2); }
+checked cap_vertices(std::uint64_t slices) {
+    return n(slices) + n(2);
+}
 
 std::optional<mesh_size> size_of(const cylinder& c) {
     const checked caps = n(c.caps ? 2 : 0);

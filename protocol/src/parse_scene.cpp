@@ -1,10 +1,10 @@
-#include <halfway/protocol/mesh_size.hpp>
-#include <halfway/protocol/parse.hpp>
-#include <halfway/protocol/transform.hpp>
-
 #include "enum_names.hpp"
 #include "json_path.hpp"
 #include "sax_dom_builder.hpp"
+
+#include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/parse.hpp>
+#include <halfway/protocol/transform.hpp>
 
 #include <algorithm>
 #include <array>
@@ -41,7 +41,6 @@ std::string number_text(double value) {
     json j = value;
     return j.dump();
 }
-
 
 // Walks the JSON document once, building the scene and collecting faults. Each read_* function
 // reads the value at the current path (the caller scopes into the key first), reports what is
@@ -157,8 +156,8 @@ private:
     std::optional<double> number(const json& value, rule wanted) {
         const auto v = number(value);
         if (v && !wanted.holds(*v)) {
-            report(error_code::invalid_value, std::string(wanted.wanted) + ", got " +
-                                                  number_text(*v));
+            report(error_code::invalid_value,
+                   std::string(wanted.wanted) + ", got " + number_text(*v));
             return std::nullopt;
         }
         return v;
@@ -366,8 +365,8 @@ scene scene_reader::read(const json& root) {
     if (!expect_object(root)) {
         return result;
     }
-    only_known_keys(root, {"image", "camera", "shading", "model", "ambient", "lights",
-                           "materials", "objects", "output"});
+    only_known_keys(root, {"image", "camera", "shading", "model", "ambient", "lights", "materials",
+                           "objects", "output"});
     if (const json* v = field(root, "image")) {
         auto scope = at("image");
         result.image = read_image(*v);
@@ -378,12 +377,10 @@ scene scene_reader::read(const json& root) {
         auto scope = at("camera");
         result.view = read_camera(v ? *v : json::object(), result.image);
     }
-    optional_field(root, "shading", result.shading, [&](const json& v) {
-        return one_of(v, shading_names);
-    });
-    optional_field(root, "model", result.model, [&](const json& v) {
-        return one_of(v, model_names);
-    });
+    optional_field(root, "shading", result.shading,
+                   [&](const json& v) { return one_of(v, shading_names); });
+    optional_field(root, "model", result.model,
+                   [&](const json& v) { return one_of(v, model_names); });
     optional_field(root, "ambient", result.ambient, [&](const json& v) {
         const auto c = colour(v);
         return c ? std::optional(opaque(*c)) : std::nullopt;
@@ -418,31 +415,30 @@ image_options scene_reader::read_image(const json& value) {
     }
     const std::size_t start = mark();
     only_known_keys(value, {"width", "height", "background", "samples"});
-    optional_field(value, "width", image.width, [&](const json& v) {
-        return count(v, 1, bounds_.max_width, "max_width");
-    });
-    optional_field(value, "height", image.height, [&](const json& v) {
-        return count(v, 1, bounds_.max_height, "max_height");
-    });
+    optional_field(value, "width", image.width,
+                   [&](const json& v) { return count(v, 1, bounds_.max_width, "max_width"); });
+    optional_field(value, "height", image.height,
+                   [&](const json& v) { return count(v, 1, bounds_.max_height, "max_height"); });
     optional_field(value, "background", image.background,
                    [&](const json& v) { return colour(v, unit_interval); });
-    optional_field(value, "samples", image.samples, [&](const json& v) -> std::optional<std::uint32_t> {
-        const auto s = whole(v);
-        if (!s) {
-            return std::nullopt;
-        }
-        if (*s != 1 && *s != 2 && *s != 4 && *s != 8) {
-            report(error_code::invalid_value, "must be 1, 2, 4 or 8, got " + std::to_string(*s));
-            return std::nullopt;
-        }
-        if (*s > bounds_.max_samples) {
-            report(error_code::too_large,
-                   "is " + std::to_string(*s) + ", past " +
-                       limit_text("max_samples", bounds_.max_samples));
-            return std::nullopt;
-        }
-        return static_cast<std::uint32_t>(*s);
-    });
+    optional_field(
+        value, "samples", image.samples, [&](const json& v) -> std::optional<std::uint32_t> {
+            const auto s = whole(v);
+            if (!s) {
+                return std::nullopt;
+            }
+            if (*s != 1 && *s != 2 && *s != 4 && *s != 8) {
+                report(error_code::invalid_value,
+                       "must be 1, 2, 4 or 8, got " + std::to_string(*s));
+                return std::nullopt;
+            }
+            if (*s > bounds_.max_samples) {
+                report(error_code::too_large, "is " + std::to_string(*s) + ", past " +
+                                                  limit_text("max_samples", bounds_.max_samples));
+                return std::nullopt;
+            }
+            return static_cast<std::uint32_t>(*s);
+        });
     if (clean_since(start)) {
         // Both factors are below 2^32 and samples <= 8, so these products cannot overflow.
         const std::uint64_t pixels = std::uint64_t{image.width} * image.height;
@@ -468,14 +464,13 @@ camera scene_reader::read_camera(const json& value, const image_options& image) 
         return view;
     }
     const std::size_t start = mark();
-    only_known_keys(value, {"eye", "at", "up", "projection", "fovy", "near", "far", "left",
-                            "right", "bottom", "top"});
+    only_known_keys(value, {"eye", "at", "up", "projection", "fovy", "near", "far", "left", "right",
+                            "bottom", "top"});
     optional_field(value, "eye", view.eye, [&](const json& v) { return vector3(v); });
     optional_field(value, "at", view.at, [&](const json& v) { return vector3(v); });
     optional_field(value, "up", view.up, [&](const json& v) { return vector3(v); });
-    optional_field(value, "projection", view.projection, [&](const json& v) {
-        return one_of(v, projection_names);
-    });
+    optional_field(value, "projection", view.projection,
+                   [&](const json& v) { return one_of(v, projection_names); });
     const bool orthographic = view.projection == projection_kind::orthographic;
     // A field of the other projection would be silently ignored; a typo must never be.
     if (orthographic && field(value, "fovy")) {
@@ -501,7 +496,8 @@ camera scene_reader::read_camera(const json& value, const image_options& image) 
                                             : view.top;
         optional_field(value, side, target, [&](const json& v) { return number(v); });
     }
-    optional_field(value, "near", view.near_plane, [&](const json& v) { return number(v, positive); });
+    optional_field(value, "near", view.near_plane,
+                   [&](const json& v) { return number(v, positive); });
     optional_field(value, "far", view.far_plane, [&](const json& v) { return number(v); });
     if (!clean_since(start)) {
         return view;
@@ -573,36 +569,35 @@ std::optional<light> scene_reader::read_light(const json& value) {
     }
     const std::size_t start = mark();
     light result;
-    only_known_keys(value, {"position", "frame", "ambient", "diffuse", "specular",
-                            "attenuation", "spot"});
-    required_field(value, "position", result.position,
-                   [&](const json& v) -> std::optional<glm::dvec4> {
-                       const auto p = numbers<4>(v);
-                       if (!p) {
-                           return std::nullopt;
-                       }
-                       const glm::dvec4 position((*p)[0], (*p)[1], (*p)[2], (*p)[3]);
-                       const glm::dvec3 xyz(position);
-                       if (position.w == 0 && !unit_direction(xyz)) {
-                           report(error_code::invalid_value,
-                                  "a directional light (w = 0) needs a non-zero direction");
-                           return std::nullopt;
-                       }
-                       const glm::dvec3 point = xyz / position.w;
-                       if (position.w != 0 && !(std::isfinite(point.x) &&
-                                                std::isfinite(point.y) && std::isfinite(point.z))) {
-                           report(error_code::invalid_value,
-                                  "(x, y, z) / w is not finite: the point is out of range");
-                           return std::nullopt;
-                       }
-                       return position;
-                   });
-    optional_field(value, "frame", result.frame, [&](const json& v) {
-        return one_of(v, frame_names);
-    });
-    for (auto [key, target] : {std::pair{"ambient", &result.ambient},
-                               std::pair{"diffuse", &result.diffuse},
-                               std::pair{"specular", &result.specular}}) {
+    only_known_keys(value,
+                    {"position", "frame", "ambient", "diffuse", "specular", "attenuation", "spot"});
+    required_field(
+        value, "position", result.position, [&](const json& v) -> std::optional<glm::dvec4> {
+            const auto p = numbers<4>(v);
+            if (!p) {
+                return std::nullopt;
+            }
+            const glm::dvec4 position((*p)[0], (*p)[1], (*p)[2], (*p)[3]);
+            const glm::dvec3 xyz(position);
+            if (position.w == 0 && !unit_direction(xyz)) {
+                report(error_code::invalid_value,
+                       "a directional light (w = 0) needs a non-zero direction");
+                return std::nullopt;
+            }
+            const glm::dvec3 point = xyz / position.w;
+            if (position.w != 0 &&
+                !(std::isfinite(point.x) && std::isfinite(point.y) && std::isfinite(point.z))) {
+                report(error_code::invalid_value,
+                       "(x, y, z) / w is not finite: the point is out of range");
+                return std::nullopt;
+            }
+            return position;
+        });
+    optional_field(value, "frame", result.frame,
+                   [&](const json& v) { return one_of(v, frame_names); });
+    for (auto [key, target] :
+         {std::pair{"ambient", &result.ambient}, std::pair{"diffuse", &result.diffuse},
+          std::pair{"specular", &result.specular}}) {
         optional_field(value, key, *target, [&](const json& v) {
             const auto c = colour(v);
             return c ? std::optional(opaque(*c)) : std::nullopt;
@@ -687,9 +682,9 @@ std::optional<material> scene_reader::read_material(const json& value) {
     const std::size_t start = mark();
     material result;
     only_known_keys(value, {"ambient", "diffuse", "specular", "emission", "shininess"});
-    for (auto [key, target] : {std::pair{"ambient", &result.ambient},
-                               std::pair{"specular", &result.specular},
-                               std::pair{"emission", &result.emission}}) {
+    for (auto [key, target] :
+         {std::pair{"ambient", &result.ambient}, std::pair{"specular", &result.specular},
+          std::pair{"emission", &result.emission}}) {
         optional_field(value, key, *target, [&](const json& v) {
             const auto c = colour(v);
             return c ? std::optional(opaque(*c)) : std::nullopt;
@@ -750,7 +745,8 @@ void scene_reader::check_totals(const std::vector<object>& objects) {
     bool overflow = false;
     for (const auto& o : objects) {
         const auto size = drawn_size(o.shape);
-        overflow = overflow || !size || __builtin_add_overflow(vertices, size->vertices, &vertices) ||
+        overflow = overflow || !size ||
+                   __builtin_add_overflow(vertices, size->vertices, &vertices) ||
                    __builtin_add_overflow(triangles, size->triangles, &triangles);
     }
     if (overflow || vertices > bounds_.max_vertices) {
@@ -791,8 +787,7 @@ scene_reader::read_object(const json& value,
                            return read_material(v);
                        }
                        report(error_code::wrong_type,
-                              "expected a material name or a material object, got " +
-                                  type_name(v));
+                              "expected a material name or a material object, got " + type_name(v));
                        return std::nullopt;
                    });
     optional_field(value, "transform", result.model,
@@ -853,7 +848,9 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
         return std::nullopt;
     }
     const std::size_t start = mark();
-    const auto radius = [&](const json& v) { return number(v, positive); };
+    const auto radius = [&](const json& v) {
+        return number(v, positive);
+    };
     if (kind == "sphere") {
         sphere s;
         only_known_keys(value, {"radius", "slices", "stacks"});
@@ -922,8 +919,7 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
     return clean_since(start) ? checked_tessellation(t) : std::nullopt;
 }
 
-std::optional<std::uint32_t> scene_reader::read_index(const json& value,
-                                                      std::size_t vertex_count) {
+std::optional<std::uint32_t> scene_reader::read_index(const json& value, std::size_t vertex_count) {
     const auto index = whole(value, error_code::index_out_of_range);
     if (index && *index >= vertex_count) {
         report(error_code::index_out_of_range, "index " + std::to_string(*index) +
@@ -977,8 +973,7 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
     const json* faces = field(value, "faces");
     const json* triangles = field(value, "triangles");
     if (faces && triangles) {
-        report_at("triangles", error_code::invalid_value,
-                  "give faces or triangles, not both");
+        report_at("triangles", error_code::invalid_value, "give faces or triangles, not both");
         return std::nullopt;
     }
     if (!faces && !triangles) {
@@ -999,8 +994,8 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
                 continue;
             }
             if (face.size() < 3) {
-                report(error_code::invalid_value, "a face needs at least 3 vertices, got " +
-                                                      std::to_string(face.size()));
+                report(error_code::invalid_value,
+                       "a face needs at least 3 vertices, got " + std::to_string(face.size()));
                 continue;
             }
             if (face.size() > bounds_.max_face_vertices) {
@@ -1024,8 +1019,7 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
         }
         if (triangles->size() % 3 != 0) {
             report(error_code::invalid_value,
-                   "holds " + std::to_string(triangles->size()) +
-                       " indices, not a multiple of 3");
+                   "holds " + std::to_string(triangles->size()) + " indices, not a multiple of 3");
             return std::nullopt;
         }
         result.indices.reserve(triangles->size());
@@ -1038,9 +1032,8 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
         result.face_sizes.assign(triangles->size() / 3, 3);
     }
 
-    optional_field(value, "normals_mode", result.mode, [&](const json& v) {
-        return one_of(v, normals_mode_names);
-    });
+    optional_field(value, "normals_mode", result.mode,
+                   [&](const json& v) { return one_of(v, normals_mode_names); });
     if (const json* normals = field(value, "normals")) {
         auto scope = at("normals");
         if (result.mode == normals_mode::flat) {
@@ -1053,9 +1046,9 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
             return std::nullopt;
         }
         if (normals->size() != positions->size()) {
-            report(error_code::invalid_value,
-                   "holds " + std::to_string(normals->size()) + " numbers; one normal per " +
-                       "position needs " + std::to_string(positions->size()));
+            report(error_code::invalid_value, "holds " + std::to_string(normals->size()) +
+                                                  " numbers; one normal per " + "position needs " +
+                                                  std::to_string(positions->size()));
             return std::nullopt;
         }
         std::vector<double> given;
@@ -1094,8 +1087,8 @@ std::optional<glm::dmat4> scene_reader::read_transform(const json& value) {
         return read_matrix(value.at("matrix"));
     }
     if (!value.is_array()) {
-        report(error_code::wrong_type, "expected a list of steps or {\"matrix\": [...]}, got " +
-                                           type_name(value));
+        report(error_code::wrong_type,
+               "expected a list of steps or {\"matrix\": [...]}, got " + type_name(value));
         return std::nullopt;
     }
     const std::size_t start = mark();
@@ -1193,9 +1186,8 @@ output_options scene_reader::read_output(const json& value) {
         return output;
     }
     only_known_keys(value, {"compression"});
-    optional_field(value, "compression", output.compression, [&](const json& v) {
-        return one_of(v, compression_names);
-    });
+    optional_field(value, "compression", output.compression,
+                   [&](const json& v) { return one_of(v, compression_names); });
     return output;
 }
 
@@ -1227,8 +1219,7 @@ parse_result parse_scene(std::string_view json_text, const limits& bounds) noexc
         // this is the last line for allocation failure, so the caller still gets a fault.
         result.value.reset();
         result.faults.assign(1, fault{error_code::too_large, std::nullopt,
-                                      std::string("the scene could not be held: ") +
-                                          error.what()});
+                                      std::string("the scene could not be held: ") + error.what()});
     }
     return result;
 }

@@ -125,19 +125,33 @@ bool sax_dom_builder::open(json container) {
     return true;
 }
 
-bool sax_dom_builder::null() { return add(nullptr), true; }
-bool sax_dom_builder::boolean(bool value) { return add(value), true; }
-bool sax_dom_builder::number_integer(json::number_integer_t value) { return add(value), true; }
-bool sax_dom_builder::number_unsigned(json::number_unsigned_t value) { return add(value), true; }
+bool sax_dom_builder::null() {
+    return add(nullptr), true;
+}
+bool sax_dom_builder::boolean(bool value) {
+    return add(value), true;
+}
+bool sax_dom_builder::number_integer(json::number_integer_t value) {
+    return add(value), true;
+}
+bool sax_dom_builder::number_unsigned(json::number_unsigned_t value) {
+    return add(value), true;
+}
 bool sax_dom_builder::number_float(json::number_float_t value, const std::string&) {
     return add(value), true;
 }
-bool sax_dom_builder::string(std::string& value) { return add(std::move(value)), true; }
+bool sax_dom_builder::string(std::string& value) {
+    return add(std::move(value)), true;
+}
 bool sax_dom_builder::binary(json::binary_t&) {
     return fail(error_code::invalid_json, slot_pointer(), "binary values are not JSON");
 }
-bool sax_dom_builder::start_object(std::size_t) { return open(json::object()); }
-bool sax_dom_builder::start_array(std::size_t) { return open(json::array()); }
+bool sax_dom_builder::start_object(std::size_t) {
+    return open(json::object());
+}
+bool sax_dom_builder::start_array(std::size_t) {
+    return open(json::array());
+}
 
 bool sax_dom_builder::key(std::string& value) {
     frame& top = stack_.back();

@@ -9,3 +9,4 @@ halfway_add_gtest(protocol_test TIER unit
         sha256_test.cpp
         transform_test.cpp
     LIBS halfway::protocol)
+add_subdirectory(geometry)

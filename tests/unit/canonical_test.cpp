@@ -15,7 +15,9 @@ namespace {
 namespace protocol = halfway::protocol;
 using halfway::test::parse_valid;
 
-std::string hash_of(std::string_view text) { return protocol::content_hash(parse_valid(text)); }
+std::string hash_of(std::string_view text) {
+    return protocol::content_hash(parse_valid(text));
+}
 
 TEST(CanonicalHash, IsSha256OfTheCanonicalText) {
     const auto s = parse_valid(protocol::default_scene_json());
@@ -70,8 +72,9 @@ TEST(CanonicalHash, IgnoresWhatTheLightingEquationNeverReads) {
               hash_of(R"({"objects": [], "lights": [{"position": [0, 0, 1, 0],
                   "ambient": [0.5, 0.5, 0.5]}]})"));
     // Steps that compose to the same matrix as a given matrix hash the same.
-    EXPECT_EQ(hash_of(R"({"objects": [{"mesh": {"box": {}}, "transform": [{"translate": [1, 2, 3]}]}]})"),
-              hash_of(R"({"objects": [{"mesh": {"box": {}}, "transform": {"matrix":
+    EXPECT_EQ(
+        hash_of(R"({"objects": [{"mesh": {"box": {}}, "transform": [{"translate": [1, 2, 3]}]}]})"),
+        hash_of(R"({"objects": [{"mesh": {"box": {}}, "transform": {"matrix":
                   [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1, 2, 3, 1]}}]})"));
     EXPECT_EQ(hash_of(R"({"objects": [{"mesh": {"positions": [0,0,0, 1,0,0, 0,1,0],
                   "faces": [[0, 1, 2]]}}]})"),

@@ -35,7 +35,9 @@ struct invalid_case {
 };
 
 // gtest prints parameters on failure; the file name says which case it was.
-void PrintTo(const invalid_case& c, std::ostream* out) { *out << c.file; }
+void PrintTo(const invalid_case& c, std::ostream* out) {
+    *out << c.file;
+}
 
 std::vector<invalid_case> load_invalid_cases() {
     std::vector<invalid_case> cases;
@@ -66,7 +68,8 @@ std::vector<std::string> list_json(const fs::path& dir) {
 
 std::string test_name(const std::string& file) {
     std::string name = file.substr(0, file.rfind('.'));
-    std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
+    std::replace_if(
+        name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
     return name;
 }
 
@@ -79,8 +82,7 @@ TEST_P(InvalidScene, FailsWithTheDocumentedCodeAndPointer) {
     ASSERT_FALSE(result.faults.empty());
     const auto& first = result.faults.front();
     EXPECT_EQ(protocol::describe(first.code).name, c.code) << c.description << ": " << first.detail;
-    EXPECT_EQ(first.pointer.value_or("(none)"), c.pointer) << c.description << ": "
-                                                           << first.detail;
+    EXPECT_EQ(first.pointer.value_or("(none)"), c.pointer) << c.description << ": " << first.detail;
     // The problem document of every invalid scene is valid JSON, whatever bytes it quotes.
     EXPECT_NO_THROW(static_cast<void>(protocol::problem_document(result.faults).dump()));
 }
@@ -92,8 +94,7 @@ class ValidScene : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ValidScene, ParsesAndItsCanonicalFormParsesToTheSameHash) {
     const auto result = protocol::parse_scene(read_file(corpus_dir / "valid" / GetParam()));
-    ASSERT_TRUE(result.value.has_value())
-        << protocol::problem_document(result.faults).dump(2);
+    ASSERT_TRUE(result.value.has_value()) << protocol::problem_document(result.faults).dump(2);
     const auto again = protocol::parse_scene(protocol::canonical_text(*result.value));
     ASSERT_TRUE(again.value.has_value());
     EXPECT_EQ(protocol::content_hash(*again.value), protocol::content_hash(*result.value));

@@ -74,8 +74,8 @@ TEST(ParseScene, OrthographicDefaultsFollowTheAspectRatio) {
 
 TEST(ParseScene, IntegersMayBeSpelledAsWholeFloats) {
     for (const char* width : {"640", "640.0", "6.4e2", "64e1"}) {
-        const auto s = parse_valid(with_objects(std::string(R"("image": {"width": )") + width +
-                                                "}"));
+        const auto s =
+            parse_valid(with_objects(std::string(R"("image": {"width": )") + width + "}"));
         EXPECT_EQ(s.image.width, 640u) << width;
     }
 }
@@ -238,7 +238,8 @@ TEST(ParseScene, CameraRules) {
 
 TEST(ParseScene, FollowOnFaultsAreNotReported) {
     // near is wrong; "far > near" must not also fire against near's default.
-    const auto result = protocol::parse_scene(with_objects(R"("camera": {"near": -1, "far": 0.05})"));
+    const auto result =
+        protocol::parse_scene(with_objects(R"("camera": {"near": -1, "far": 0.05})"));
     ASSERT_EQ(result.faults.size(), 1u);
     EXPECT_EQ(result.faults[0].pointer, "/camera/near");
 }
@@ -261,8 +262,8 @@ TEST(ParseScene, LimitsAreConfigurable) {
     small.max_tessellation = 64;
     EXPECT_EQ(first_fault(with_objects(R"("image": {"width": 101})"), small).code,
               protocol::error_code::too_large);
-    const auto f = first_fault(R"({"objects": [{"mesh": {"sphere": {"slices": 9, "stacks": 8}}}]})",
-                               small);
+    const auto f =
+        first_fault(R"({"objects": [{"mesh": {"sphere": {"slices": 9, "stacks": 8}}}]})", small);
     EXPECT_EQ(f.code, protocol::error_code::too_large);
     EXPECT_EQ(f.pointer, "/objects/0/mesh/sphere");
     EXPECT_NE(f.detail.find("max_tessellation"), std::string::npos) << "the limit is named";
@@ -282,8 +283,8 @@ TEST(ParseScene, SceneTotalsUseCheckedArithmetic) {
     protocol::limits bounds;
     bounds.max_triangles = 1000;
     // A 32 x 16 sphere draws 2 * 32 * 15 = 960 triangles: one fits in 1000, two do not.
-    const auto f = first_fault(
-        R"({"objects": [{"mesh": {"sphere": {}}}, {"mesh": {"sphere": {}}}]})", bounds);
+    const auto f =
+        first_fault(R"({"objects": [{"mesh": {"sphere": {}}}, {"mesh": {"sphere": {}}}]})", bounds);
     EXPECT_EQ(f.code, protocol::error_code::too_large);
     EXPECT_EQ(f.pointer, "/objects");
     EXPECT_NE(f.detail.find("1920 triangles"), std::string::npos) << f.detail;

@@ -57,8 +57,9 @@ TEST(ParserRobustness, SurvivesRandomMutationsOfValidScenes) {
     const auto seeds = seed_scenes();
     std::mt19937_64 random(20261212);
     const std::string alphabet = "{}[]\",:0123456789.eE+-truefalsnl \n\\/\x01\xff\xc3";
-    const std::vector<std::string> tokens{"1e400", "-1", "4294967808", "null", "[]", "{}",
-                                          "\"x\"", "0.5", "1e-400", "true", "[[[[", "\"\\u0000\""};
+    const std::vector<std::string> tokens{"1e400",  "-1",   "4294967808", "null",
+                                          "[]",     "{}",   "\"x\"",      "0.5",
+                                          "1e-400", "true", "[[[[",       "\"\\u0000\""};
     int parsed = 0;
     constexpr int iterations = 6000;
     for (int i = 0; i < iterations; ++i) {
@@ -134,9 +135,9 @@ TEST(ParserRobustness, HugeButValidMeshesParse) {
         triangles += (i ? "," : "") + std::to_string(i) + "," + std::to_string(i + 1) + "," +
                      std::to_string(i + 2);
     }
-    const auto result = protocol::parse_scene("{\"objects\": [{\"mesh\": {\"positions\": [" +
-                                              positions + "], \"triangles\": [" + triangles +
-                                              "]}}]}");
+    const auto result =
+        protocol::parse_scene("{\"objects\": [{\"mesh\": {\"positions\": [" + positions +
+                              "], \"triangles\": [" + triangles + "]}}]}");
     ASSERT_TRUE(result.value.has_value()) << protocol::problem_document(result.faults).dump();
 }
 

@@ -36,11 +36,11 @@ inline std::string code_name(protocol::error_code code) {
 }
 
 // Asserts the first fault's code and pointer.
-#define EXPECT_FAULT(text, expected_code, expected_pointer)                                                          \
+#define EXPECT_FAULT(text, expected_code, expected_pointer)                                        \
     do {                                                                                           \
         const auto fault_ = ::halfway::test::first_fault(text);                                    \
-        EXPECT_EQ(::halfway::test::code_name(fault_.code), expected_code) << fault_.detail;             \
-        EXPECT_EQ(fault_.pointer.value_or("(none)"), expected_pointer) << fault_.detail;                \
+        EXPECT_EQ(::halfway::test::code_name(fault_.code), expected_code) << fault_.detail;        \
+        EXPECT_EQ(fault_.pointer.value_or("(none)"), expected_pointer) << fault_.detail;           \
     } while (false)
 
 } // namespace halfway::test

@@ -9,14 +9,16 @@ namespace {
 
 namespace protocol = halfway::protocol;
 
-glm::dvec3 apply(const glm::dmat4& m, glm::dvec3 p) { return glm::dvec3(m * glm::dvec4(p, 1.0)); }
+glm::dvec3 apply(const glm::dmat4& m, glm::dvec3 p) {
+    return glm::dvec3(m * glm::dvec4(p, 1.0));
+}
 
 TEST(Transform, StepsComposeLikeSuccessiveOpenGlCalls) {
     // glTranslate(1,0,0); glRotate(90, z); glScale(2,1,1): a point is scaled first, then
     // rotated, then moved: (1,0,0) -> (2,0,0) -> (0,2,0) -> (1,2,0).
-    const std::vector<protocol::transform_step> steps{
-        protocol::translate_step{{1, 0, 0}}, protocol::rotate_step{90, {0, 0, 1}},
-        protocol::scale_step{{2, 1, 1}}};
+    const std::vector<protocol::transform_step> steps{protocol::translate_step{{1, 0, 0}},
+                                                      protocol::rotate_step{90, {0, 0, 1}},
+                                                      protocol::scale_step{{2, 1, 1}}};
     const glm::dvec3 p = apply(protocol::compose(steps), {1, 0, 0});
     EXPECT_EQ(p, glm::dvec3(1, 2, 0)); // exact: the 90 degree rotation has no residue
 }

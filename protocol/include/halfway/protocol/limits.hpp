@@ -21,9 +21,9 @@ struct limits {
     // Image
     std::uint32_t max_width = 8192;
     std::uint32_t max_height = 8192;
-    std::uint64_t max_pixels = 4096ull * 4096;             // width x height
-    std::uint64_t max_pixel_samples = 4096ull * 4096 * 2;  // width x height x samples
-    std::uint32_t max_samples = 8;                         // MSAA; one of 1, 2, 4, 8
+    std::uint64_t max_pixels = 4096ull * 4096;            // width x height
+    std::uint64_t max_pixel_samples = 4096ull * 4096 * 2; // width x height x samples
+    std::uint32_t max_samples = 8;                        // MSAA; one of 1, 2, 4, 8
     // Scene content
     std::uint64_t max_vertices = 1ull << 22;  // vertices drawn, all objects together
     std::uint64_t max_triangles = 1ull << 22; // triangles drawn, all objects together
@@ -35,8 +35,8 @@ struct limits {
     double max_shininess = 1e6;
     // Daemon
     std::uint32_t queue_capacity = 64;
-    std::uint32_t deadline_ms = 30'000;         // queue wait plus render, per request
-    std::uint32_t result_retention_s = 300;     // how long /v1/jobs results are kept
+    std::uint32_t deadline_ms = 30'000;     // queue wait plus render, per request
+    std::uint32_t result_retention_s = 300; // how long /v1/jobs results are kept
     std::uint64_t result_retention_bytes = 256ull << 20;
 };
 

@@ -14,8 +14,8 @@ namespace halfway::protocol {
 inline constexpr std::size_t max_reported_faults = 16;
 
 struct parse_result {
-    std::optional<scene> value;  // set exactly when faults is empty
-    std::vector<fault> faults;   // the first one is the one a problem document leads with
+    std::optional<scene> value; // set exactly when faults is empty
+    std::vector<fault> faults;  // the first one is the one a problem document leads with
 };
 
 // Parses and validates a scene from JSON text (protocol.md sections 2, 4 and 6). Strict: no

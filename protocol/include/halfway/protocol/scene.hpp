@@ -84,14 +84,14 @@ struct box {
 };
 
 struct plane {
-    glm::dvec2 size{2, 2};             // extents along x and z, centred, facing +y
-    std::uint32_t divisions_x = 1;     // >= 1
-    std::uint32_t divisions_z = 1;     // >= 1
+    glm::dvec2 size{2, 2};         // extents along x and z, centred, facing +y
+    std::uint32_t divisions_x = 1; // >= 1
+    std::uint32_t divisions_z = 1; // >= 1
 };
 
 struct cylinder {
     double radius = 0.5;
-    double height = 1; // along y, centred on the origin
+    double height = 1;         // along y, centred on the origin
     std::uint32_t slices = 32; // >= 3
     std::uint32_t stacks = 1;  // >= 1
     bool caps = true;
@@ -131,8 +131,8 @@ using mesh = std::variant<sphere, box, plane, cylinder, cone, torus, explicit_me
 
 struct object {
     mesh shape;
-    material surface;              // resolved: a named material is copied in
-    glm::dmat4 model{1.0};         // the composed transform steps, or the given matrix
+    material surface;      // resolved: a named material is copied in
+    glm::dmat4 model{1.0}; // the composed transform steps, or the given matrix
 };
 
 enum class compression_preset { fast, balanced, small };
