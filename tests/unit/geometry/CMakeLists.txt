@@ -1,0 +1,9 @@
+halfway_add_gtest(geometry_test TIER unit
+    SOURCES
+        camera_matrices_test.cpp
+        mesh_builder_test.cpp
+        newell_test.cpp
+        normal_matrix_test.cpp
+        primitives_test.cpp
+        triangulate_test.cpp
+    LIBS halfway::renderer)
