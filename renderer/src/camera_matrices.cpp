@@ -1,6 +1,5 @@
-#include <halfway/renderer/camera_matrices.hpp>
-
 #include <halfway/protocol/transform.hpp>
+#include <halfway/renderer/camera_matrices.hpp>
 
 #include <cmath>
 #include <numbers>
@@ -21,8 +20,7 @@ glm::dmat4 look_at(glm::dvec3 eye, glm::dvec3 at, glm::dvec3 up) {
     // would square to 0 in glm::normalize. A parsed camera always has both directions; the
     // fallbacks only keep a hand-built degenerate one NaN-free.
     const glm::dvec3 f = protocol::unit_direction(at - eye).value_or(glm::dvec3(0, 0, -1));
-    const glm::dvec3 s =
-        protocol::unit_direction(glm::cross(f, up)).value_or(glm::dvec3(1, 0, 0));
+    const glm::dvec3 s = protocol::unit_direction(glm::cross(f, up)).value_or(glm::dvec3(1, 0, 0));
     const glm::dvec3 u = glm::cross(s, f);
     glm::dmat4 view(1.0); // view[column][row]
     view[0][0] = s.x;
