@@ -10,3 +10,4 @@ halfway_add_gtest(protocol_test TIER unit
         transform_test.cpp
     LIBS halfway::protocol)
 add_subdirectory(geometry)
+add_subdirectory(reference)

@@ -1,0 +1,7 @@
+# Test support: code the tests share that is not the product. reference_lighting is an
+# independent double-precision transcription of protocol.md section 3 that the GPU renderer's
+# colours are checked against; it must never depend on renderer/.
+add_library(halfway_test_support STATIC reference_lighting.cpp)
+target_include_directories(halfway_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(halfway_test_support PUBLIC halfway::protocol)
+halfway_target_defaults(halfway_test_support)
