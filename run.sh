@@ -10,7 +10,8 @@ cd "$(dirname "$0")"
 # Debian 12 packages the build and the tests need. One list, so `serve` and `test` agree.
 packages=(
     ca-certificates cmake ninja-build g++ git pkg-config
-    nlohmann-json3-dev libglm-dev libgtest-dev
+    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev
+    libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
     python3 python3-jsonschema
     clang-format-14
 )
@@ -61,12 +62,12 @@ case "${1:-}" in
 serve)
     install_missing
     build build
-    # Until the renderer and the daemon exist (issues 3 and 4), the main job is the scene
-    # library itself: the embedded default scene, validated, in canonical form, and its hash.
-    log "the embedded default scene, canonical form:"
-    ./build/tools/halfway validate --default
-    log "content hash: $(./build/tools/halfway validate --hash --default)"
-    log "validate your own scene: ./build/tools/halfway validate scene.json"
+    # Until the daemon exists (issue 4), the main job is the offline renderer: the embedded
+    # default scene (the classic lit gold sphere under a red light) rendered to out/default.png.
+    mkdir -p out
+    ./build/tools/halfway render --default -o out/default.png --verbose
+    log "wrote out/default.png (content hash $(./build/tools/halfway validate --hash --default))"
+    log "render your own: ./build/tools/halfway render scene.json -o out.png"
     ;;
 test)
     install_missing

@@ -1,14 +1,40 @@
-# renderer: everything between a validated scene and image bytes. So far the CPU geometry
-# (primitives, explicit meshes, normals, camera and normal matrices), which needs no GL.
+# renderer: everything between a validated scene and image bytes: the CPU geometry
+# (primitives, explicit meshes, normals, camera and normal matrices), which needs no GL, and the
+# headless EGL context with the GL object wrappers.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+# pkg-config rather than OpenImageIOConfig.cmake: Debian 12's libopenimageio-dev 2.4.7 ships a
+# CMake config whose targets reference /usr/bin/iconvert (package openimageio-tools) and a
+# PyImath library, so find_package fails unless unrelated packages are installed.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OpenImageIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
+
 add_library(halfway_renderer
     src/camera_matrices.cpp
+    src/egl_platform.cpp
+    src/encode.cpp
+    src/gl/gl_check.cpp
+    src/gl/gl_program.cpp
+    src/gl_context.cpp
     src/mesh_builder.cpp
     src/newell.cpp
     src/normal_matrix.cpp
     src/primitives.cpp
+    src/scene_renderer.cpp
+    src/shader_variant.cpp
     src/triangulate.cpp
 )
 add_library(halfway::renderer ALIAS halfway_renderer)
 target_include_directories(halfway_renderer PUBLIC include PRIVATE src)
-target_link_libraries(halfway_renderer PUBLIC halfway::protocol)
+# GL and EGL stay PRIVATE: public headers include neither. libOpenGL (glvnd) exports every core
+# GL function, so there is no loader library; GL_GLEXT_PROTOTYPES asks glcorearb.h for them.
+target_link_libraries(halfway_renderer PUBLIC halfway::protocol
+                                       PRIVATE OpenGL::OpenGL OpenGL::EGL PkgConfig::OpenImageIO)
+target_compile_definitions(halfway_renderer PRIVATE GL_GLEXT_PROTOTYPES=1)
 halfway_target_defaults(halfway_renderer)
+# The GLSL lives in real files under shaders/ and is compiled into the library.
+halfway_embed(TARGET halfway_renderer NAMESPACE halfway::renderer SYMBOL lighting_glsl
+              FILE ../shaders/lighting.glsl)
+halfway_embed(TARGET halfway_renderer NAMESPACE halfway::renderer SYMBOL scene_vert_glsl
+              FILE ../shaders/scene.vert)
+halfway_embed(TARGET halfway_renderer NAMESPACE halfway::renderer SYMBOL scene_frag_glsl
+              FILE ../shaders/scene.frag)

@@ -15,6 +15,7 @@ function(halfway_add_gtest name)
     gtest_discover_tests(${name} PROPERTIES LABELS ${arg_TIER} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+add_subdirectory(support)
 add_subdirectory(unit)
 
 # Script tiers run with Debian's python3 (/usr/bin/python3), the one python3-jsonschema serves;
@@ -39,3 +40,4 @@ halfway_target_defaults(fuzz_replay)
 add_test(NAME fuzz_replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/scenes
                                   ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus)
 set_tests_properties(fuzz_replay PROPERTIES LABELS unit TIMEOUT 300)
+add_subdirectory(gl)

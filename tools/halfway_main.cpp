@@ -1,14 +1,21 @@
 // halfway: the command-line face of the library, for scripts and for people.
 //
 //   halfway validate [options] [FILE | - | --default]...
+//     prints the canonical form of each valid scene (or its content hash with --hash, or one
+//     JSON line per file with --jsonl), and the RFC 9457 problem document of an invalid one on
+//     stderr.
+//   halfway render [options] [FILE | - | --default] -o OUT
+//     renders one scene offline through the same EGL + GL pipeline as the daemon.
 //
-// prints the canonical form of each valid scene (or its content hash with --hash, or one JSON
-// line per file with --jsonl), and the RFC 9457 problem document of an invalid one on stderr.
-// Exit status: 0 all valid, 1 some scene invalid, 2 usage or I/O error.
+// Exit status: 0 success, 1 invalid scene, 2 usage or I/O error, 3 no GL context could be
+// created, 4 the render or the encoding failed.
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/encode.hpp>
+#include <halfway/renderer/scene_renderer.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -21,22 +28,33 @@
 namespace {
 
 namespace protocol = halfway::protocol;
+namespace renderer = halfway::renderer;
 using nlohmann::json;
 
 constexpr int exit_invalid = 1;
 constexpr int exit_usage = 2;
+constexpr int exit_no_context = 3;
+constexpr int exit_render_failed = 4;
 
 void print_usage(std::ostream& out) {
     out << "usage: halfway validate [options] [FILE | - | --default]...\n"
+           "       halfway render [options] [FILE | - | --default] -o OUT\n"
            "\n"
-           "Checks scenes against the halfway scene format (docs/scene.md).\n"
+           "validate checks scenes against the halfway scene format (docs/scene.md).\n"
            "  FILE          a scene file; '-' reads standard input (the default)\n"
            "  --default     the embedded default scene\n"
            "  --hash        print only the content hash of each valid scene\n"
            "  --jsonl       one JSON object per scene and line: file, valid, hash or problem\n"
            "  --quiet       print nothing for valid scenes\n"
-           "  --LIMIT=N     override a limit, e.g. --max-width=1024 (see below)\n"
            "\n"
+           "render draws one scene with OpenGL through EGL (no window) and writes the image.\n"
+           "  -o OUT        the output file; '-' writes to standard output\n"
+           "  --format F    png (default), exr (float colour, unclamped) or tiff; without it\n"
+           "                the extension of OUT decides\n"
+           "  --verbose     print the GL renderer and the stage timings on stderr\n"
+           "  HALFWAY_EGL_DEVICE=auto|surfaceless|INDEX|/dev/dri/... picks the EGL device\n"
+           "\n"
+           "Both take --LIMIT=N to override a limit, e.g. --max-width=1024.\n"
            "Limits (defaults in parentheses):\n";
     const protocol::limits defaults;
     const json values = protocol::to_json(defaults);
@@ -76,6 +94,17 @@ input load(const std::string& name) {
     return {name, read_all(file)};
 }
 
+// "--max-width=1024" sets that limit; returns an error sentence, or "" on success.
+std::string apply_limit_flag(const std::string& arg, protocol::limits& bounds) {
+    const auto equals = arg.find('=');
+    if (arg.rfind("--", 0) != 0 || equals == std::string::npos) {
+        return "unknown option " + arg;
+    }
+    std::string name = arg.substr(2, equals - 2);
+    std::replace(name.begin(), name.end(), '-', '_');
+    return protocol::set_limit(bounds, name, std::string_view(arg).substr(equals + 1));
+}
+
 int validate(const std::vector<std::string>& args) {
     protocol::limits bounds;
     bool hash_only = false;
@@ -94,19 +123,10 @@ int validate(const std::vector<std::string>& args) {
             return 0;
         } else if (arg == "--default" || arg == "-" || arg.rfind("--", 0) != 0) {
             names.push_back(arg);
-        } else {
-            const auto equals = arg.find('=');
-            std::string name = arg.substr(2, equals == std::string::npos ? equals : equals - 2);
-            std::replace(name.begin(), name.end(), '-', '_');
-            const std::string error =
-                equals == std::string::npos
-                    ? "unknown option " + arg
-                    : protocol::set_limit(bounds, name, std::string_view(arg).substr(equals + 1));
-            if (!error.empty()) {
-                std::cerr << "halfway validate: " << error << "\n";
-                print_usage(std::cerr);
-                return exit_usage;
-            }
+        } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
+            std::cerr << "halfway validate: " << error << "\n";
+            print_usage(std::cerr);
+            return exit_usage;
         }
     }
     if (names.empty()) {
@@ -145,6 +165,127 @@ int validate(const std::vector<std::string>& args) {
     return status;
 }
 
+double milliseconds_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+        .count();
+}
+
+std::optional<renderer::image_format> format_of_path(const std::string& path) {
+    const auto dot = path.rfind('.');
+    if (dot == std::string::npos) {
+        return std::nullopt;
+    }
+    std::string extension = path.substr(dot + 1);
+    std::transform(extension.begin(), extension.end(), extension.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return renderer::format_from_name(extension == "tif" ? "tiff" : extension);
+}
+
+int render(const std::vector<std::string>& args) {
+    protocol::limits bounds;
+    std::optional<std::string> source;
+    std::optional<std::string> output_path;
+    std::optional<renderer::image_format> format;
+    bool verbose = false;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        const std::string& arg = args[i];
+        const bool has_value = i + 1 < args.size();
+        if ((arg == "-o" || arg == "--output") && has_value) {
+            output_path = args[++i];
+        } else if (arg == "--format" && has_value) {
+            format = renderer::format_from_name(args[++i]);
+            if (!format) {
+                std::cerr << "halfway render: unknown format '" << args[i]
+                          << "' (png, exr or tiff)\n";
+                return exit_usage;
+            }
+        } else if (arg == "--verbose" || arg == "-v") {
+            verbose = true;
+        } else if (arg == "--help" || arg == "-h") {
+            print_usage(std::cout);
+            return 0;
+        } else if ((arg == "--default" || arg == "-" || arg.rfind("--", 0) != 0) && !source) {
+            source = arg;
+        } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
+            std::cerr << "halfway render: " << error << "\n";
+            print_usage(std::cerr);
+            return exit_usage;
+        }
+    }
+    if (!output_path) {
+        std::cerr << "halfway render: -o OUT is required ('-' for standard output)\n";
+        return exit_usage;
+    }
+    if (!format) {
+        format = format_of_path(*output_path).value_or(renderer::image_format::png);
+    }
+    const input scene_input = load(source.value_or("-"));
+    if (!scene_input.text) {
+        std::cerr << "halfway render: cannot read " << scene_input.name << "\n";
+        return exit_usage;
+    }
+    const auto parsed = protocol::parse_scene(*scene_input.text, bounds);
+    if (!parsed.value) {
+        std::cerr << protocol::problem_document(parsed.faults)
+                         .dump(2, ' ', false, json::error_handler_t::replace)
+                  << "\n";
+        return exit_invalid;
+    }
+    std::optional<renderer::scene_renderer> scene_renderer;
+    try {
+        scene_renderer.emplace(renderer::gl_context::create());
+    } catch (const renderer::context_error& error) {
+        std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
+        return exit_no_context;
+    }
+    // The parser enforces max_samples; this context may support fewer samples than the limit
+    // allows (Mesa llvmpipe: 4), and the answer is the same problem document a limit gives.
+    if (parsed.value->image.samples > scene_renderer->max_samples()) {
+        bounds.max_samples = std::min(bounds.max_samples, scene_renderer->max_samples());
+        std::cerr << protocol::problem_document(
+                         protocol::parse_scene(*scene_input.text, bounds).faults)
+                         .dump(2, ' ', false, json::error_handler_t::replace)
+                  << "\n";
+        return exit_invalid;
+    }
+    const auto rendered = scene_renderer->render(
+        *parsed.value, {.float_samples = renderer::wants_float_samples(*format)});
+    if (!rendered.picture) {
+        std::cerr << "halfway render: render failed: " << rendered.error << "\n";
+        return exit_render_failed;
+    }
+    const auto encode_start = std::chrono::steady_clock::now();
+    const auto encoded =
+        renderer::encode(*rendered.picture, *format, parsed.value->output.compression);
+    const double encode_ms = milliseconds_since(encode_start);
+    if (!encoded.error.empty()) {
+        std::cerr << "halfway render: " << encoded.error << "\n";
+        return exit_render_failed;
+    }
+    if (*output_path == "-") {
+        std::cout.write(reinterpret_cast<const char*>(encoded.bytes.data()),
+                        static_cast<std::streamsize>(encoded.bytes.size()));
+        std::cout.flush();
+    } else {
+        std::ofstream file(*output_path, std::ios::binary);
+        file.write(reinterpret_cast<const char*>(encoded.bytes.data()),
+                   static_cast<std::streamsize>(encoded.bytes.size()));
+        if (!file) {
+            std::cerr << "halfway render: cannot write " << *output_path << "\n";
+            return exit_usage;
+        }
+    }
+    if (verbose) {
+        const auto& info = scene_renderer->info();
+        std::cerr << "halfway render: " << rendered.picture->width << "x"
+                  << rendered.picture->height << " " << renderer::format_name(*format) << ", "
+                  << encoded.bytes.size() << " bytes; render " << rendered.timings.render_ms
+                  << " ms, read-back " << rendered.timings.readback_ms << " ms, encode "
+                  << encode_ms << " ms; " << info.gl_renderer << " (" << info.device << ")\n";
+    }
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -161,6 +302,14 @@ int main(int argc, char** argv) {
         } catch (const std::exception& error) {
             std::cerr << "halfway validate: " << error.what() << "\n";
             return exit_usage;
+        }
+    }
+    if (command == "render") {
+        try {
+            return render(args);
+        } catch (const std::exception& error) {
+            std::cerr << "halfway render: " << error.what() << "\n";
+            return exit_render_failed;
         }
     }
     std::cerr << "halfway: unknown command '" << command << "'\n";

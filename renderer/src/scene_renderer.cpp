@@ -1,0 +1,679 @@
+#include "gl/gl_check.hpp"
+#include "gl/gl_handle.hpp"
+#include "gl/gl_program.hpp"
+#include "shader_variant.hpp"
+
+#include <halfway/protocol/transform.hpp>
+#include <halfway/renderer/camera_matrices.hpp>
+#include <halfway/renderer/mesh_builder.hpp>
+#include <halfway/renderer/normal_matrix.hpp>
+#include <halfway/renderer/scene_renderer.hpp>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <compare>
+#include <limits>
+#include <map>
+#include <numeric>
+
+namespace halfway::renderer {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double elapsed_ms(clock_type::time_point since) {
+    return std::chrono::duration<double, std::milli>(clock_type::now() - since).count();
+}
+
+// A point light farther than this (eye space, largest coordinate) is drawn as a directional
+// light with its attenuation and spot factor folded into its colour: float eye-space
+// arithmetic on such a position would overflow (w = 1e-30 puts it at 1e30 and beyond), and
+// from that far the direction to it is the same for every point of the scene to better than
+// float precision.
+constexpr double far_light_distance = 1e15;
+
+// One light as the shader receives it: eye space, possibly folded from a far point light.
+struct eye_light {
+    glm::dvec4 position;                 // eye space; w = 0 for directional
+    glm::dvec3 spot_direction{0, 0, -1}; // eye space, unit
+    double spot_cos_cutoff = -1;
+    double spot_exponent = 0;
+    glm::dvec3 attenuation{1, 0, 0};
+    double folded_factor = 1; // constant attenuation x spot of a far light, else 1
+    light_variant variant;
+    const protocol::light* source = nullptr;
+};
+
+std::vector<eye_light> eye_space_lights(const protocol::scene& scene, const glm::dmat4& view) {
+    std::vector<eye_light> lights;
+    const glm::dmat3 view3(view);
+    for (const auto& l : scene.lights) {
+        eye_light e;
+        e.source = &l;
+        const bool world = l.frame == protocol::light_frame::world;
+        if (l.is_directional()) {
+            const glm::dvec3 d = world ? view3 * glm::dvec3(l.position) : glm::dvec3(l.position);
+            e.position = glm::dvec4(protocol::unit_direction(d).value_or(glm::dvec3(0, 0, 1)), 0);
+            e.variant.directional = true;
+            lights.push_back(e);
+            continue;
+        }
+        const glm::dvec3 point = glm::dvec3(l.position) / l.position.w;
+        const glm::dvec3 eye_point = world ? glm::dvec3(view * glm::dvec4(point, 1)) : point;
+        if (l.spot) {
+            const glm::dvec3 s = world ? view3 * l.spot->direction : l.spot->direction;
+            e.spot_direction = protocol::unit_direction(s).value_or(glm::dvec3(0, 0, -1));
+            e.spot_cos_cutoff = protocol::sin_cos_degrees(l.spot->cutoff).y;
+            e.spot_exponent = l.spot->exponent;
+        }
+        e.attenuation = l.attenuation;
+        const double largest =
+            std::max({std::abs(eye_point.x), std::abs(eye_point.y), std::abs(eye_point.z)});
+        if (!(largest <= far_light_distance)) {
+            const glm::dvec3 direction =
+                protocol::unit_direction(eye_point).value_or(glm::dvec3(0, 0, 1));
+            const double d = largest * glm::length(eye_point / largest);
+            double factor = 1 / (l.attenuation.x + d * (l.attenuation.y + d * l.attenuation.z));
+            if (l.spot) {
+                const double c = glm::dot(-direction, e.spot_direction);
+                factor *=
+                    c >= e.spot_cos_cutoff
+                        ? (e.spot_exponent == 0 ? 1.0 : std::pow(std::max(c, 0.0), e.spot_exponent))
+                        : 0.0;
+            }
+            e.position = glm::dvec4(direction, 0);
+            e.folded_factor = std::isfinite(factor) ? factor : 0.0;
+            e.variant.directional = true;
+        } else {
+            e.position = glm::dvec4(eye_point, 1);
+            e.variant.attenuated = l.attenuation != glm::dvec3(1, 0, 0);
+            e.variant.spot = l.spot.has_value();
+        }
+        lights.push_back(e);
+    }
+    return lights;
+}
+
+bool scene_is_opaque(const protocol::scene& scene) {
+    return scene.image.background.a == 1 &&
+           std::all_of(scene.objects.begin(), scene.objects.end(),
+                       [](const protocol::object& o) { return o.surface.diffuse.a == 1; });
+}
+
+// Depth testing is needed unless nothing can hide anything: no object, or a single plane.
+bool scene_needs_depth(const protocol::scene& scene) {
+    if (scene.objects.empty()) {
+        return false;
+    }
+    return !(scene.objects.size() == 1 &&
+             std::holds_alternative<protocol::plane>(scene.objects.front().shape));
+}
+
+shader_variant variant_of(const protocol::scene& scene, const std::vector<eye_light>& lights,
+                          const render_options& options) {
+    shader_variant v;
+    for (const auto& l : lights) {
+        v.lights.push_back(l.variant);
+    }
+    v.shading = scene.shading;
+    v.model = scene.model;
+    v.orthographic = scene.view.projection == protocol::projection_kind::orthographic;
+    v.clamp_colour = !options.float_samples;
+    return v;
+}
+
+// An object's geometry on the GPU, re-centred on its bounding box so that coordinates far
+// from the origin keep their precision when they become floats (protocol section 4).
+struct uploaded_mesh {
+    gl_buffer vertices;
+    gl_buffer indices;
+    GLsizei index_count = 0;
+    GLsizei vertex_count = 0;
+    glm::dvec3 centre{0};
+};
+
+uploaded_mesh upload(const mesh_data& mesh) {
+    uploaded_mesh out;
+    glm::dvec3 low(std::numeric_limits<double>::infinity());
+    glm::dvec3 high(-std::numeric_limits<double>::infinity());
+    for (const auto& p : mesh.positions) {
+        low = glm::min(low, p);
+        high = glm::max(high, p);
+    }
+    if (!mesh.positions.empty()) {
+        out.centre = low + (high - low) * 0.5;
+    }
+    std::vector<float> interleaved;
+    interleaved.reserve(mesh.positions.size() * 6);
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+        const glm::dvec3 p = mesh.positions[i] - out.centre;
+        const glm::dvec3& n = mesh.normals[i];
+        for (double v : {p.x, p.y, p.z, n.x, n.y, n.z}) {
+            interleaved.push_back(static_cast<float>(v));
+        }
+    }
+    out.vertex_count = static_cast<GLsizei>(mesh.positions.size());
+    out.index_count = static_cast<GLsizei>(mesh.indices.size());
+    if (out.vertex_count == 0 || out.index_count == 0) {
+        return out;
+    }
+    out.vertices = create_buffer();
+    glNamedBufferStorage(out.vertices.id(),
+                         static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)),
+                         interleaved.data(), 0);
+    out.indices = create_buffer();
+    glNamedBufferStorage(out.indices.id(),
+                         static_cast<GLsizeiptr>(mesh.indices.size() * sizeof(std::uint32_t)),
+                         mesh.indices.data(), 0);
+    HALFWAY_GL_CHECK("upload mesh");
+    return out;
+}
+
+void bind_mesh(GLuint vao, const uploaded_mesh& mesh) {
+    glVertexArrayVertexBuffer(vao, 0, mesh.vertices.id(), 0, 6 * sizeof(float));
+    glVertexArrayElementBuffer(vao, mesh.indices.id());
+}
+
+template <std::size_t N>
+std::array<float, N> to_floats(const double* values) {
+    std::array<float, N> out{};
+    for (std::size_t i = 0; i < N; ++i) {
+        out[i] = static_cast<float>(values[i]);
+    }
+    return out;
+}
+
+// Sets every uniform of one object: matrices composed in double and rounded to float once,
+// and the AmbientProduct / DiffuseProduct / SpecularProduct of each light with this material.
+void set_object_uniforms(GLuint program, const protocol::scene& scene,
+                         const protocol::object& object, const uploaded_mesh& mesh,
+                         const glm::dmat4& view, const glm::dmat4& projection,
+                         const std::vector<eye_light>& lights) {
+    const auto location = [&](const char* name) {
+        return glGetUniformLocation(program, name);
+    };
+    glm::dmat4 recentre(1.0);
+    recentre[3] = glm::dvec4(mesh.centre, 1);
+    const glm::dmat4 model_view = view * object.model * recentre;
+    const glm::dmat3 normals = normal_matrix(glm::dmat3(model_view));
+    const glm::mat4 model_view_f(model_view);
+    const glm::mat4 projection_f(projection);
+    const glm::mat3 normals_f(normals);
+    glProgramUniformMatrix4fv(program, location("u_model_view"), 1, GL_FALSE, &model_view_f[0][0]);
+    glProgramUniformMatrix4fv(program, location("u_projection"), 1, GL_FALSE, &projection_f[0][0]);
+    glProgramUniformMatrix3fv(program, location("u_normal_matrix"), 1, GL_FALSE, &normals_f[0][0]);
+
+    const protocol::material& m = object.surface;
+    const glm::dvec3 base =
+        glm::dvec3(m.emission) + glm::dvec3(scene.ambient) * glm::dvec3(m.ambient);
+    glProgramUniform3f(program, location("u_base_colour"), static_cast<float>(base.r),
+                       static_cast<float>(base.g), static_cast<float>(base.b));
+    glProgramUniform1f(program, location("u_shininess"), static_cast<float>(m.shininess));
+    glProgramUniform1f(program, location("u_alpha"), static_cast<float>(m.diffuse.a));
+    if (lights.empty()) {
+        return;
+    }
+    const std::size_t n = lights.size();
+    std::vector<float> position(4 * n), attenuation(3 * n), spot_direction(3 * n), cutoff(n),
+        exponent(n), ambient(3 * n), diffuse(3 * n), specular(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const eye_light& l = lights[i];
+        const auto put3 = [&](std::vector<float>& target, glm::dvec3 v) {
+            target[3 * i] = static_cast<float>(v.x);
+            target[3 * i + 1] = static_cast<float>(v.y);
+            target[3 * i + 2] = static_cast<float>(v.z);
+        };
+        for (int k = 0; k < 4; ++k) {
+            position[4 * i + static_cast<std::size_t>(k)] = static_cast<float>(l.position[k]);
+        }
+        put3(attenuation, l.attenuation);
+        put3(spot_direction, l.spot_direction);
+        cutoff[i] = static_cast<float>(l.spot_cos_cutoff);
+        exponent[i] = static_cast<float>(l.spot_exponent);
+        put3(ambient, l.folded_factor * glm::dvec3(l.source->ambient) * glm::dvec3(m.ambient));
+        put3(diffuse, l.folded_factor * glm::dvec3(l.source->diffuse) * glm::dvec3(m.diffuse));
+        put3(specular, l.folded_factor * glm::dvec3(l.source->specular) * glm::dvec3(m.specular));
+    }
+    const auto count = static_cast<GLsizei>(n);
+    glProgramUniform4fv(program, location("u_light_position"), count, position.data());
+    glProgramUniform3fv(program, location("u_light_attenuation"), count, attenuation.data());
+    glProgramUniform3fv(program, location("u_spot_direction"), count, spot_direction.data());
+    glProgramUniform1fv(program, location("u_spot_cos_cutoff"), count, cutoff.data());
+    glProgramUniform1fv(program, location("u_spot_exponent"), count, exponent.data());
+    glProgramUniform3fv(program, location("u_ambient_product"), count, ambient.data());
+    glProgramUniform3fv(program, location("u_diffuse_product"), count, diffuse.data());
+    glProgramUniform3fv(program, location("u_specular_product"), count, specular.data());
+    HALFWAY_GL_CHECK("object uniforms");
+}
+
+// The framebuffer of one image size and format, kept between jobs of the same shape.
+struct render_target {
+    struct shape {
+        std::uint32_t width = 0;
+        std::uint32_t height = 0;
+        std::uint32_t samples = 1;
+        GLenum colour_format = GL_RGB8;
+        bool depth = false;
+        auto operator<=>(const shape&) const = default;
+    };
+    shape key;
+    gl_framebuffer draw;
+    gl_renderbuffer colour;
+    gl_renderbuffer depth;
+    // Only with samples > 1: the single-sample framebuffer the multisampled one resolves into.
+    gl_framebuffer resolved;
+    gl_renderbuffer resolved_colour;
+
+    GLuint read_framebuffer() const { return resolved ? resolved.id() : draw.id(); }
+};
+
+std::optional<render_target> make_target(const render_target::shape& key, std::string& error) {
+    render_target t;
+    t.key = key;
+    const auto w = static_cast<GLsizei>(key.width);
+    const auto h = static_cast<GLsizei>(key.height);
+    const auto samples = static_cast<GLsizei>(key.samples);
+    t.draw = create_framebuffer();
+    t.colour = create_renderbuffer();
+    if (key.samples > 1) {
+        glNamedRenderbufferStorageMultisample(t.colour.id(), samples, key.colour_format, w, h);
+    } else {
+        glNamedRenderbufferStorage(t.colour.id(), key.colour_format, w, h);
+    }
+    glNamedFramebufferRenderbuffer(t.draw.id(), GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
+                                   t.colour.id());
+    if (key.depth) {
+        t.depth = create_renderbuffer();
+        // A float depth buffer with reversed Z (glClipControl below) keeps near 1e-3 and far
+        // 1e5 apart: float's exponent spreads precision where 1/z puts the depth values.
+        if (key.samples > 1) {
+            glNamedRenderbufferStorageMultisample(t.depth.id(), samples, GL_DEPTH_COMPONENT32F, w,
+                                                  h);
+        } else {
+            glNamedRenderbufferStorage(t.depth.id(), GL_DEPTH_COMPONENT32F, w, h);
+        }
+        glNamedFramebufferRenderbuffer(t.draw.id(), GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
+                                       t.depth.id());
+    }
+    if (glCheckNamedFramebufferStatus(t.draw.id(), GL_DRAW_FRAMEBUFFER) !=
+        GL_FRAMEBUFFER_COMPLETE) {
+        error = "the framebuffer is incomplete";
+        return std::nullopt;
+    }
+    if (key.samples > 1) {
+        t.resolved = create_framebuffer();
+        t.resolved_colour = create_renderbuffer();
+        glNamedRenderbufferStorage(t.resolved_colour.id(), key.colour_format, w, h);
+        glNamedFramebufferRenderbuffer(t.resolved.id(), GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
+                                       t.resolved_colour.id());
+        if (glCheckNamedFramebufferStatus(t.resolved.id(), GL_DRAW_FRAMEBUFFER) !=
+            GL_FRAMEBUFFER_COMPLETE) {
+            error = "the resolve framebuffer is incomplete";
+            return std::nullopt;
+        }
+    }
+    if (auto errors = drain_gl_errors()) {
+        error = "allocating the framebuffer: " + *errors;
+        return std::nullopt;
+    }
+    return t;
+}
+
+std::uint8_t quantize(float c) {
+    // protocol section 8: round(clamp(c, 0, 1) * 255), halves rounding up.
+    const float clamped = std::clamp(c, 0.0f, 1.0f);
+    return static_cast<std::uint8_t>(std::floor(clamped * 255.0f + 0.5f));
+}
+
+} // namespace
+
+struct scene_renderer::impl {
+    gl_context context;
+    std::map<shader_variant, gl_program> programs;
+    std::map<shader_variant, gl_program> capture_programs;
+    std::optional<render_target> target;
+    gl_vertex_array vertex_layout;
+    std::uint32_t max_samples = 1;
+
+    explicit impl(gl_context c) : context(std::move(c)) {
+        context.make_current();
+        GLint samples = 1;
+        glGetIntegerv(GL_MAX_SAMPLES, &samples);
+        max_samples = static_cast<std::uint32_t>(std::max(samples, 1));
+        vertex_layout = create_vertex_array();
+        const GLuint vao = vertex_layout.id();
+        glVertexArrayAttribFormat(vao, 0, 3, GL_FLOAT, GL_FALSE, 0);
+        glVertexArrayAttribFormat(vao, 1, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float));
+        glVertexArrayAttribBinding(vao, 0, 0);
+        glVertexArrayAttribBinding(vao, 1, 0);
+        glEnableVertexArrayAttrib(vao, 0);
+        glEnableVertexArrayAttrib(vao, 1);
+        // Depth in [0, 1] with 1 at the near plane (projection_matrix is reversed-Z).
+        glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+        glPixelStorei(GL_PACK_ALIGNMENT, 1);
+        HALFWAY_GL_CHECK("renderer setup");
+    }
+
+    ~impl() {
+        // GL objects go while the context is current, before the context itself.
+        if (context.usable()) {
+            context.make_current();
+        }
+        programs.clear();
+        capture_programs.clear();
+        target.reset();
+        vertex_layout.reset();
+    }
+
+    // The cached program of a variant, compiling it on first use.
+    std::variant<GLuint, std::string> program_for(const shader_variant& variant, bool capture) {
+        auto& cache = capture ? capture_programs : programs;
+        if (const auto it = cache.find(variant); it != cache.end()) {
+            return it->second.id();
+        }
+        const std::string vertex = vertex_source(variant);
+        const std::string fragment = fragment_source(variant);
+        static constexpr std::array<const char*, 1> captured{"v_colour"};
+        auto built = capture ? build_program(program_sources{vertex, {}, {}, captured})
+                             : build_program(vertex, fragment);
+        if (auto* failure = std::get_if<program_error>(&built)) {
+            return "the " + failure->stage + " shader failed: " + failure->log;
+        }
+        const GLuint id = std::get<gl_program>(built).id();
+        cache.emplace(variant, std::move(std::get<gl_program>(built)));
+        return id;
+    }
+
+    // Turns pending GL errors into a job failure; out-of-memory or a lost context also ends
+    // this context's life.
+    std::string gl_failure(const char* step) {
+        const auto codes = drain_gl_error_codes();
+        if (codes.empty()) {
+            return {};
+        }
+        std::string names;
+        for (GLenum code : codes) {
+            names += (names.empty() ? "" : ", ") + gl_error_name(code);
+            if (is_fatal_gl_error(code)) {
+                context.mark_unusable(std::string(step) + ": " + gl_error_name(code));
+            }
+        }
+        return std::string(step) + ": " + names;
+    }
+
+    render_result render(const protocol::scene& scene, const render_options& options);
+    std::variant<std::vector<glm::vec4>, std::string>
+    capture(const protocol::scene& scene, std::size_t object_index, const render_options& options);
+};
+
+render_result scene_renderer::impl::render(const protocol::scene& scene,
+                                           const render_options& options) {
+    render_result result;
+    if (!context.usable()) {
+        result.error = "the GL context is unusable: " + context.unusable_reason();
+        return result;
+    }
+    if (scene.image.samples > max_samples) {
+        result.error = std::to_string(scene.image.samples) +
+                       " samples per pixel asked, this GL context supports at most " +
+                       std::to_string(max_samples);
+        return result;
+    }
+    const auto start = clock_type::now();
+    context.make_current();
+    const bool opaque = scene_is_opaque(scene);
+    const bool float_buffer = options.float_samples || !opaque;
+    // Opaque 8-bit images need no alpha channel at all; translucent ones are composited in
+    // premultiplied float so that dividing by alpha at read-back loses nothing.
+    const render_target::shape key{scene.image.width, scene.image.height, scene.image.samples,
+                                   static_cast<GLenum>(float_buffer ? GL_RGBA32F : GL_RGB8),
+                                   scene_needs_depth(scene)};
+    if (!target || target->key != key) {
+        target.reset();
+        target = make_target(key, result.error);
+        if (!target) {
+            result.error += gl_failure("framebuffer");
+            return result;
+        }
+    }
+    const double aspect = double(scene.image.width) / double(scene.image.height);
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
+    const std::vector<eye_light> lights = eye_space_lights(scene, view);
+    const shader_variant variant = variant_of(scene, lights, options);
+
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, target->draw.id());
+    glViewport(0, 0, static_cast<GLsizei>(key.width), static_cast<GLsizei>(key.height));
+    const protocol::rgba& bg = scene.image.background;
+    const std::array<float, 4> clear{static_cast<float>(bg.r * bg.a),
+                                     static_cast<float>(bg.g * bg.a),
+                                     static_cast<float>(bg.b * bg.a), static_cast<float>(bg.a)};
+    glClearNamedFramebufferfv(target->draw.id(), GL_COLOR, 0, clear.data());
+    if (key.depth) {
+        const float far_depth = 0; // reversed Z
+        glClearNamedFramebufferfv(target->draw.id(), GL_DEPTH, 0, &far_depth);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_GREATER);
+    } else {
+        glDisable(GL_DEPTH_TEST);
+    }
+
+    if (!scene.objects.empty()) {
+        const auto program = program_for(variant, false);
+        if (const auto* failure = std::get_if<std::string>(&program)) {
+            result.error = *failure;
+            return result;
+        }
+        const GLuint id = std::get<GLuint>(program);
+        glUseProgram(id);
+        glBindVertexArray(vertex_layout.id());
+        // Opaque objects first in scene order, then the translucent ones back to front by
+        // the eye-space depth of their box centre (protocol section 2).
+        std::vector<uploaded_mesh> meshes;
+        meshes.reserve(scene.objects.size());
+        std::vector<std::size_t> order(scene.objects.size());
+        std::iota(order.begin(), order.end(), std::size_t{0});
+        std::vector<double> depth(scene.objects.size());
+        for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+            meshes.push_back(upload(build_mesh(scene.objects[i].shape)));
+            depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i].centre, 1)).z;
+        }
+        const auto translucent = [&](std::size_t i) {
+            return scene.objects[i].surface.diffuse.a < 1;
+        };
+        std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+            if (translucent(a) != translucent(b)) {
+                return !translucent(a);
+            }
+            return translucent(a) && depth[a] < depth[b]; // farther (more negative z) first
+        });
+        for (std::size_t i : order) {
+            const uploaded_mesh& mesh = meshes[i];
+            if (mesh.index_count == 0) {
+                continue;
+            }
+            if (translucent(i)) {
+                glEnable(GL_BLEND);
+                glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA); // "over" on premultiplied colour
+                glDepthMask(GL_FALSE);
+            } else {
+                glDisable(GL_BLEND);
+                glDepthMask(GL_TRUE);
+            }
+            set_object_uniforms(id, scene, scene.objects[i], mesh, view, projection, lights);
+            bind_mesh(vertex_layout.id(), mesh);
+            glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
+        }
+        glDisable(GL_BLEND);
+        glDepthMask(GL_TRUE);
+        glBindVertexArray(0);
+        glUseProgram(0);
+    }
+    glFinish();
+    if (auto failure = gl_failure("drawing"); !failure.empty()) {
+        result.error = failure;
+        return result;
+    }
+    result.timings.render_ms = elapsed_ms(start);
+
+    const auto readback_start = clock_type::now();
+    const auto w = static_cast<GLsizei>(key.width);
+    const auto h = static_cast<GLsizei>(key.height);
+    if (target->resolved) {
+        glBlitNamedFramebuffer(target->draw.id(), target->resolved.id(), 0, 0, w, h, 0, 0, w, h,
+                               GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    }
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, target->read_framebuffer());
+    image picture;
+    picture.width = key.width;
+    picture.height = key.height;
+    picture.channels = opaque ? 3 : 4;
+    const std::size_t row_pixels = key.width;
+    if (!float_buffer) {
+        std::vector<std::uint8_t> raw(row_pixels * key.height * 3);
+        glReadPixels(0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, raw.data());
+        // GL's rows run bottom to top; images run top to bottom.
+        picture.samples_8bit.resize(raw.size());
+        const std::size_t row_bytes = row_pixels * 3;
+        for (std::size_t y = 0; y < key.height; ++y) {
+            std::copy_n(raw.begin() + static_cast<std::ptrdiff_t>((key.height - 1 - y) * row_bytes),
+                        row_bytes,
+                        picture.samples_8bit.begin() + static_cast<std::ptrdiff_t>(y * row_bytes));
+        }
+    } else {
+        std::vector<float> raw(row_pixels * key.height * 4);
+        glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, raw.data());
+        const std::size_t channels = picture.channels;
+        std::vector<float> straight(row_pixels * key.height * channels);
+        for (std::size_t y = 0; y < key.height; ++y) {
+            const float* source = raw.data() + (key.height - 1 - y) * row_pixels * 4;
+            float* out = straight.data() + y * row_pixels * channels;
+            for (std::size_t x = 0; x < row_pixels; ++x) {
+                const float a = source[4 * x + 3];
+                // Back from premultiplied: where nothing covers the pixel, colour is 0.
+                const float inverse = a > 0 ? 1.0f / a : 0.0f;
+                for (std::size_t c = 0; c < 3; ++c) {
+                    out[channels * x + c] =
+                        opaque ? source[4 * x + c] : source[4 * x + c] * inverse;
+                }
+                if (channels == 4) {
+                    out[channels * x + 3] = a;
+                }
+            }
+        }
+        if (options.float_samples) {
+            picture.samples_float = std::move(straight);
+        } else {
+            picture.samples_8bit.resize(straight.size());
+            std::transform(straight.begin(), straight.end(), picture.samples_8bit.begin(),
+                           quantize);
+        }
+    }
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+    if (auto failure = gl_failure("reading back"); !failure.empty()) {
+        result.error = failure;
+        return result;
+    }
+    result.timings.readback_ms = elapsed_ms(readback_start);
+    result.picture = std::move(picture);
+    return result;
+}
+
+std::variant<std::vector<glm::vec4>, std::string>
+scene_renderer::impl::capture(const protocol::scene& scene, std::size_t object_index,
+                              const render_options& options) {
+    if (!context.usable()) {
+        return "the GL context is unusable: " + context.unusable_reason();
+    }
+    if (object_index >= scene.objects.size()) {
+        return std::string("no such object");
+    }
+    context.make_current();
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const double aspect = double(scene.image.width) / double(scene.image.height);
+    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
+    const std::vector<eye_light> lights = eye_space_lights(scene, view);
+    shader_variant variant = variant_of(scene, lights, options);
+    variant.shading = protocol::shading_mode::vertex;
+    const auto program = program_for(variant, true);
+    if (const auto* failure = std::get_if<std::string>(&program)) {
+        return *failure;
+    }
+    const GLuint id = std::get<GLuint>(program);
+    const protocol::object& object = scene.objects[object_index];
+    const uploaded_mesh mesh = upload(build_mesh(object.shape));
+    std::vector<glm::vec4> colours(static_cast<std::size_t>(mesh.vertex_count));
+    if (mesh.vertex_count == 0) {
+        return colours;
+    }
+    gl_buffer captured = create_buffer();
+    glNamedBufferStorage(captured.id(), static_cast<GLsizeiptr>(colours.size() * sizeof(glm::vec4)),
+                         nullptr, 0);
+    // Even with the rasterizer discarding everything, a draw needs a complete framebuffer, and
+    // a surfaceless context's default framebuffer is not one (GL_INVALID_FRAMEBUFFER_OPERATION
+    // on Mesa 22.3.6): draw into whatever target the last render left, or a 1 x 1 one.
+    if (!target) {
+        std::string error;
+        target = make_target({1, 1, 1, GL_RGB8, false}, error);
+        if (!target) {
+            return error;
+        }
+    }
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, target->draw.id());
+    glUseProgram(id);
+    set_object_uniforms(id, scene, object, mesh, view, projection, lights);
+    glBindVertexArray(vertex_layout.id());
+    bind_mesh(vertex_layout.id(), mesh);
+    glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, captured.id());
+    glEnable(GL_RASTERIZER_DISCARD);
+    glBeginTransformFeedback(GL_POINTS);
+    glDrawArrays(GL_POINTS, 0, mesh.vertex_count);
+    glEndTransformFeedback();
+    glDisable(GL_RASTERIZER_DISCARD);
+    glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+    glBindVertexArray(0);
+    glUseProgram(0);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+    glGetNamedBufferSubData(captured.id(), 0,
+                            static_cast<GLsizeiptr>(colours.size() * sizeof(glm::vec4)),
+                            colours.data());
+    if (auto failure = gl_failure("capturing vertex colours"); !failure.empty()) {
+        return failure;
+    }
+    return colours;
+}
+
+scene_renderer::scene_renderer(gl_context context)
+    : impl_(std::make_unique<impl>(std::move(context))) {}
+scene_renderer::~scene_renderer() = default;
+scene_renderer::scene_renderer(scene_renderer&&) noexcept = default;
+scene_renderer& scene_renderer::operator=(scene_renderer&&) noexcept = default;
+
+render_result scene_renderer::render(const protocol::scene& scene, const render_options& options) {
+    return impl_->render(scene, options);
+}
+
+std::variant<std::vector<glm::vec4>, std::string>
+scene_renderer::capture_vertex_colours(const protocol::scene& scene, std::size_t object_index,
+                                       const render_options& options) {
+    return impl_->capture(scene, object_index, options);
+}
+
+const backend_info& scene_renderer::info() const {
+    return impl_->context.info();
+}
+bool scene_renderer::usable() const {
+    return impl_->context.usable();
+}
+std::uint32_t scene_renderer::max_samples() const {
+    return impl_->max_samples;
+}
+std::size_t scene_renderer::cached_program_count() const {
+    return impl_->programs.size();
+}
+
+} // namespace halfway::renderer

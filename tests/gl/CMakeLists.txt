@@ -1,0 +1,19 @@
+# The gl tier: needs an EGL display and a desktop OpenGL 4.5 core context (Mesa llvmpipe in CI,
+# HALFWAY_EGL_DEVICE picks another). The tests reach the private GL wrappers of renderer/src.
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+
+halfway_add_gtest(gl_context_test TIER gl
+    SOURCES
+        egl_platform_test.cpp
+        gl_check_test.cpp
+        gl_context_test.cpp
+        gl_handle_test.cpp
+        gl_program_test.cpp
+    LIBS halfway::renderer OpenGL::OpenGL OpenGL::EGL)
+target_include_directories(gl_context_test PRIVATE "${PROJECT_SOURCE_DIR}/renderer/src")
+target_compile_definitions(gl_context_test PRIVATE GL_GLEXT_PROTOTYPES=1)
+
+# The renderer against the CPU double-precision reference of tests/support.
+halfway_add_gtest(scene_renderer_test TIER gl
+    SOURCES scene_renderer_test.cpp
+    LIBS halfway::renderer halfway_test_support PkgConfig::OpenImageIO)

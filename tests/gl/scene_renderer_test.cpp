@@ -1,0 +1,462 @@
+// The renderer against independent references: per-vertex colours captured from the vertex
+// stage against tests/support's CPU double-precision evaluation of protocol section 3,
+// fragment shading at pixel centres against the same equation at the exact point, compositing
+// and coverage against analytic values. Tolerances are for Mesa llvmpipe (22.3.6, float32
+// shader arithmetic): 1/255 per channel, as the renderer issue asks.
+
+#include "reference_lighting.hpp"
+
+#include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/encode.hpp>
+#include <halfway/renderer/mesh_builder.hpp>
+#include <halfway/renderer/scene_renderer.hpp>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace protocol = halfway::protocol;
+namespace renderer = halfway::renderer;
+namespace test = halfway::test;
+
+protocol::scene parse(const std::string& text) {
+    auto result = protocol::parse_scene(text);
+    if (!result.value) {
+        ADD_FAILURE() << protocol::problem_document(result.faults).dump(2);
+        return {};
+    }
+    return *result.value;
+}
+
+// One renderer for the whole suite: creating a context per test would dominate the run time.
+class SceneRenderer : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        shared_ = new renderer::scene_renderer(renderer::gl_context::create());
+    }
+    static void TearDownTestSuite() {
+        delete shared_;
+        shared_ = nullptr;
+    }
+    renderer::scene_renderer& r() { return *shared_; }
+
+    renderer::image render(const protocol::scene& scene, bool float_samples = false) {
+        auto result = r().render(scene, {.float_samples = float_samples});
+        if (!result.picture) {
+            ADD_FAILURE() << result.error;
+            return {};
+        }
+        return *result.picture;
+    }
+
+    // Largest difference, over every vertex of every object, between the captured vertex
+    // colour and the reference; also fails on any non-finite captured value.
+    double worst_vertex_error(const protocol::scene& scene, bool clamp = true) {
+        double worst = 0;
+        for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+            const auto captured = r().capture_vertex_colours(scene, i, {.float_samples = !clamp});
+            if (const auto* error = std::get_if<std::string>(&captured)) {
+                ADD_FAILURE() << *error;
+                return 1e9;
+            }
+            const auto& colours = std::get<std::vector<glm::vec4>>(captured);
+            const renderer::mesh_data mesh = renderer::build_mesh(scene.objects[i].shape);
+            EXPECT_EQ(colours.size(), mesh.positions.size());
+            for (std::size_t v = 0; v < colours.size(); ++v) {
+                const glm::dvec4 expected = test::reference_vertex_colour(
+                    scene, scene.objects[i], mesh.positions[v], mesh.normals[v], clamp);
+                for (int c = 0; c < 4; ++c) {
+                    if (!std::isfinite(colours[v][c])) {
+                        ADD_FAILURE() << "non-finite colour at vertex " << v;
+                        return 1e9;
+                    }
+                    worst = std::max(worst, std::abs(double(colours[v][c]) - expected[c]));
+                }
+            }
+        }
+        return worst;
+    }
+
+    static renderer::scene_renderer* shared_;
+};
+
+renderer::scene_renderer* SceneRenderer::shared_ = nullptr;
+
+// Every shading model x light kind x projection x transform kind of the PyTorch3D-style matrix,
+// each per-vertex colour within 1/255 of the double-precision reference.
+TEST_F(SceneRenderer, VertexColoursMatchTheReferenceAcrossTheMatrix) {
+    const std::vector<std::string> lights{
+        R"({"position": [1, 2, 3, 1], "ambient": [0.1, 0, 0], "diffuse": [1, 0.3, 0.2], "specular": [1, 1, 1]})",
+        R"({"position": [-1, 1, 2, 0], "diffuse": [0.2, 0.9, 0.4], "specular": [0.5, 0.5, 1]})",
+        R"({"position": [0, 0, 3, 1], "attenuation": [0.5, 0.3, 0.2], "diffuse": [1, 1, 1]})",
+        R"({"position": [0.5, 2.5, 1, 1], "spot": {"direction": [-0.5, -2.5, -1], "cutoff": 25, "exponent": 8}, "diffuse": [1, 1, 0], "specular": [1, 1, 1]})",
+        R"({"position": [0.3, 0.4, 0, 1], "frame": "eye", "diffuse": [0, 0.5, 1], "specular": [1, 1, 1]})",
+    };
+    const std::vector<std::string> transforms{
+        R"([])",
+        R"([{"rotate": {"angle": 30, "axis": [1, 1, 0]}}, {"scale": [1.5, 0.5, 1]}])",
+        R"([{"scale": [-1, 1, 1]}, {"rotate": {"angle": 50, "axis": [0, 1, 0]}}])",
+        R"([{"translate": [0.2, -0.1, 0]}, {"scale": [1, 1, 0]}])",
+    };
+    int cases = 0;
+    for (const char* model : {"blinn-phong", "phong"}) {
+        for (const char* projection : {"perspective", "orthographic"}) {
+            for (const auto& light : lights) {
+                for (const auto& transform : transforms) {
+                    const std::string text =
+                        std::string(R"({"model": ")") + model + R"(", "camera": {"projection": ")" +
+                        projection + R"("}, "ambient": [0.05, 0.05, 0.05], "lights": [)" + light +
+                        R"(], "objects": [{"mesh": {"sphere": {"slices": 24, "stacks": 12}},
+                        "material": {"ambient": [0.2, 0.2, 0.2], "diffuse": [1, 0.8, 0],
+                                     "specular": [1, 1, 1], "emission": [0.02, 0, 0.02],
+                                     "shininess": 20}, "transform": )" +
+                        transform + "}]}";
+                    const auto scene = parse(text);
+                    EXPECT_LE(worst_vertex_error(scene), 1.0 / 255) << text;
+                    ++cases;
+                }
+            }
+        }
+    }
+    EXPECT_EQ(cases, 2 * 2 * 5 * 4);
+}
+
+TEST_F(SceneRenderer, SeveralLightsOfEveryKindAtOnce) {
+    const auto scene = parse(R"({"lights": [
+        {"position": [1, 2, 3, 1], "diffuse": [0.4, 0, 0], "specular": [0.3, 0.3, 0.3]},
+        {"position": [0, 1, 0, 0], "diffuse": [0, 0.4, 0]},
+        {"position": [0, 0, 2, 1], "attenuation": [1, 0, 1], "diffuse": [0, 0, 0.6]},
+        {"position": [0, 3, 0, 1], "spot": {"direction": [0, -1, 0], "cutoff": 40, "exponent": 2}}],
+        "objects": [{"mesh": {"torus": {}}, "material": {"specular": [1, 1, 1], "shininess": 50},
+                     "transform": [{"rotate": {"angle": 60, "axis": [1, 0, 0]}}]}]})");
+    EXPECT_LE(worst_vertex_error(scene), 1.0 / 255);
+}
+
+TEST_F(SceneRenderer, UnclampedVertexColoursForFloatOutput) {
+    const auto scene = parse(R"({"lights": [{"position": [0, 0, 5, 1], "diffuse": [4, 4, 4]}],
+        "objects": [{"mesh": {"sphere": {}}, "material": {"emission": [0.5, 0, 0]}}]})");
+    EXPECT_LE(worst_vertex_error(scene, /*clamp=*/false), 4.0 / 255);
+    const auto picture = render(scene, /*float_samples=*/true);
+    float brightest = 0;
+    for (float v : picture.samples_float) {
+        brightest = std::max(brightest, v);
+    }
+    EXPECT_GT(brightest, 2.0f) << "float output keeps colours above 1";
+}
+
+// Fragment shading at pixel centres: a plane that fills the view, lit by a point light close
+// to it, so the colour changes fast across pixels; every pixel against the equation at the
+// exact point where its centre's ray meets the plane.
+TEST_F(SceneRenderer, FragmentShadingMatchesTheReferenceAtPixelCentres) {
+    for (const char* projection : {"perspective", "orthographic"}) {
+        const std::string text = std::string(R"({"image": {"width": 96, "height": 64},
+            "shading": "fragment", "camera": {"projection": ")") +
+                                 projection + R"("},
+            "lights": [{"position": [0.3, 0.2, 0.4, 1], "diffuse": [1, 0.9, 0.8],
+                        "specular": [1, 1, 1], "attenuation": [0.2, 0.5, 1]}],
+            "objects": [{"mesh": {"plane": {"size": [20, 20]}},
+                         "material": {"diffuse": [0.7, 0.7, 0.9], "specular": [0.8, 0.8, 0.8],
+                                      "shininess": 30},
+                         "transform": [{"rotate": {"angle": 90, "axis": [1, 0, 0]}}]}]})";
+        const auto scene = parse(text);
+        const auto picture = render(scene);
+        ASSERT_EQ(picture.channels, 3u);
+        const auto lights = test::reference_lights(scene);
+        const double w = picture.width;
+        const double h = picture.height;
+        const double aspect = w / h;
+        const double tan_half = std::tan(scene.view.fovy * M_PI / 360);
+        int worst = 0;
+        for (std::uint32_t y = 0; y < picture.height; ++y) {
+            for (std::uint32_t x = 0; x < picture.width; ++x) {
+                const double ndc_x = 2 * (x + 0.5) / w - 1;
+                const double ndc_y = 1 - 2 * (y + 0.5) / h;
+                // The plane is z = 0 in world, z = -3 in eye space (eye at (0, 0, 3)).
+                glm::dvec3 p;
+                if (scene.view.projection == protocol::projection_kind::orthographic) {
+                    p = {ndc_x * aspect, ndc_y, -3};
+                } else {
+                    p = glm::dvec3(ndc_x * tan_half * aspect, ndc_y * tan_half, -1) * 3.0;
+                }
+                const glm::dvec4 expected = test::reference_shade_eye(
+                    scene, lights, scene.objects[0].surface, p, {0, 0, 1});
+                for (std::uint32_t c = 0; c < 3; ++c) {
+                    const int got = picture.samples_8bit[(y * picture.width + x) * 3 + c];
+                    worst =
+                        std::max(worst, std::abs(got - int(test::reference_channel(expected[c]))));
+                }
+            }
+        }
+        EXPECT_LE(worst, 1) << projection;
+    }
+}
+
+TEST_F(SceneRenderer, DegenerateCasesGiveFiniteDefinedColours) {
+    // Each scene is read back as float; no NaN or Inf may appear anywhere, and the vertex
+    // colours of each must match the reference's defined results.
+    const std::vector<std::string> scenes{
+        // light exactly at a vertex of the sphere (the +y pole): L = N there
+        R"({"lights": [{"position": [0, 1, 0, 1]}], "objects": [{"mesh": {"sphere": {}},
+            "material": {"specular": [1, 1, 1], "shininess": 10}}]})",
+        // L + V = 0: a directional light from straight behind the camera's view direction
+        R"({"camera": {"projection": "orthographic"}, "lights": [{"position": [0, 0, -1, 0]}],
+            "objects": [{"mesh": {"sphere": {}}, "material": {"specular": [1, 1, 1]}}]})",
+        // shininess 0 where N.H = 0 is still 0^0 = 1 inside N.L > 0
+        R"({"lights": [{"position": [0, 0, 1, 0]}], "objects": [{"mesh": {"sphere": {}},
+            "material": {"specular": [0.5, 0.5, 0.5], "shininess": 0}}]})",
+        // a singular transform: normals of the flattened axis become zero
+        R"({"lights": [{"position": [1, 1, 1, 0]}], "objects": [{"mesh": {"sphere": {}},
+            "material": {"emission": [0.1, 0.1, 0.1]}, "transform": [{"scale": [0, 0, 1]}]}]})",
+        // huge shininess, a huge quadratic attenuation, colours far above 1
+        R"({"lights": [{"position": [0, 0, 2, 1], "attenuation": [1e-6, 0, 1e12], "diffuse": [1e3, 1e3, 1e3]}],
+            "objects": [{"mesh": {"sphere": {}}, "material": {"specular": [1, 1, 1], "shininess": 1e6}}]})",
+        // a point light at w = 1e-30: as good as directional, never inf
+        R"({"lights": [{"position": [1, 1, 1, 1e-30], "attenuation": [1, 0, 0]}],
+            "objects": [{"mesh": {"sphere": {}}}]})",
+        // spot cutoff 0 and 90, exponent 1000
+        R"({"lights": [{"position": [0, 0, 3, 1], "spot": {"direction": [0, 0, -1], "cutoff": 0}},
+                       {"position": [0, 3, 0, 1], "spot": {"direction": [0, -1, 0], "cutoff": 90, "exponent": 1000}}],
+            "objects": [{"mesh": {"sphere": {}}}]})",
+    };
+    for (const auto& text : scenes) {
+        const auto scene = parse(text);
+        for (bool float_samples : {false, true}) {
+            const auto picture = render(scene, float_samples);
+            for (float v : picture.samples_float) {
+                ASSERT_TRUE(std::isfinite(v)) << text;
+            }
+        }
+        EXPECT_LE(worst_vertex_error(scene), 1.0 / 255) << text;
+    }
+}
+
+TEST_F(SceneRenderer, TranslucentObjectsCompositeBackToFrontWhateverTheirOrder) {
+    // Two emissive squares facing the camera; no lights, so each is one exact colour.
+    const std::string far_red = R"({"mesh": {"plane": {}}, "material": {"ambient": [0, 0, 0],
+        "diffuse": [0, 0, 0, 0.5], "emission": [1, 0, 0]},
+        "transform": [{"translate": [0, 0, -1]}, {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]})";
+    const std::string near_blue = R"({"mesh": {"plane": {}}, "material": {"ambient": [0, 0, 0],
+        "diffuse": [0, 0, 0, 0.5], "emission": [0, 0, 1]},
+        "transform": [{"rotate": {"angle": 90, "axis": [1, 0, 0]}}]})";
+    for (const auto& objects : {far_red + "," + near_blue, near_blue + "," + far_red}) {
+        const auto picture = render(parse(R"({"image": {"width": 32, "height": 32},
+            "objects": [)" + objects + "]}"));
+        ASSERT_EQ(picture.channels, 4u) << "translucent materials make the image RGBA";
+        // Centre pixel: blue over (red over opaque black) = 0.5 blue + 0.5 (0.5 red), alpha 1.
+        const std::size_t centre = (16 * 32 + 16) * 4;
+        EXPECT_EQ(picture.samples_8bit[centre], 64) << objects;
+        EXPECT_EQ(picture.samples_8bit[centre + 1], 0);
+        EXPECT_EQ(picture.samples_8bit[centre + 2], 128);
+        EXPECT_EQ(picture.samples_8bit[centre + 3], 255);
+    }
+}
+
+TEST_F(SceneRenderer, TranslucentBackgroundGivesStraightAlphaRgba) {
+    const auto picture = render(parse(R"({"image": {"width": 8, "height": 8,
+        "background": [0.2, 0.4, 0.6, 0.5]}, "objects": []})"));
+    ASSERT_EQ(picture.channels, 4u);
+    EXPECT_EQ(picture.samples_8bit[0], 51); // round(0.2 * 255): straight, not premultiplied
+    EXPECT_EQ(picture.samples_8bit[1], 102);
+    EXPECT_EQ(picture.samples_8bit[2], 153);
+    EXPECT_EQ(picture.samples_8bit[3], 128);
+}
+
+TEST_F(SceneRenderer, MultisamplingSmoothsEdgesAndKeepsArea) {
+    // A white square turned by 30 degrees on black: without MSAA every pixel is 0 or 255; with
+    // 4 samples the edge pixels take values in between, and the total brightness stays the
+    // square's area (within the coverage quantization of 4 samples).
+    const auto scene_for = [](int samples) {
+        return R"({"image": {"width": 64, "height": 64, "samples": )" + std::to_string(samples) +
+               R"(}, "camera": {"projection": "orthographic"},
+               "objects": [{"mesh": {"plane": {"size": [1, 1]}},
+                            "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0], "emission": [1, 1, 1]},
+                            "transform": [{"rotate": {"angle": 30, "axis": [0, 0, 1]}},
+                                          {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]}]})";
+    };
+    const double square_pixels = (64.0 / 2) * (64.0 / 2); // side 1 in a view 2 high
+    for (int samples : {1, 2, 4, 8}) {
+        if (std::uint32_t(samples) > r().max_samples()) {
+            // Mesa llvmpipe 22.3.6 stops at 4: the render must say so, not draw fewer.
+            const auto refused = r().render(parse(scene_for(samples)));
+            EXPECT_FALSE(refused.picture.has_value());
+            EXPECT_NE(refused.error.find("at most"), std::string::npos) << refused.error;
+            continue;
+        }
+        const auto picture = render(parse(scene_for(samples)));
+        int between = 0;
+        double total = 0;
+        for (std::size_t i = 0; i < picture.samples_8bit.size(); i += 3) {
+            const int v = picture.samples_8bit[i];
+            between += v != 0 && v != 255;
+            total += v / 255.0;
+        }
+        if (samples == 1) {
+            EXPECT_EQ(between, 0);
+        } else {
+            EXPECT_GT(between, 50) << samples;
+        }
+        EXPECT_NEAR(total, square_pixels, square_pixels * 0.02) << samples;
+    }
+}
+
+TEST_F(SceneRenderer, DepthPrecisionSeparatesSurfacesAMillimetreApartAtAHundred) {
+    // near 1e-4, far 1e6: two squares 1e-3 apart at distance 100; the nearer wins everywhere,
+    // whichever is drawn first.
+    const std::string near_green = R"({"mesh": {"plane": {"size": [400, 400]}},
+        "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0], "emission": [0, 1, 0]},
+        "transform": [{"translate": [0, 0, -97]}, {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]})";
+    const std::string far_red = R"({"mesh": {"plane": {"size": [400, 400]}},
+        "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0], "emission": [1, 0, 0]},
+        "transform": [{"translate": [0, 0, -97.001]}, {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]})";
+    for (const auto& objects : {near_green + "," + far_red, far_red + "," + near_green}) {
+        const auto picture = render(parse(R"({"image": {"width": 64, "height": 64},
+            "camera": {"near": 1e-4, "far": 1e6}, "objects": [)" +
+                                          objects + "]}"));
+        int red = 0;
+        for (std::size_t i = 0; i < picture.samples_8bit.size(); i += 3) {
+            red += picture.samples_8bit[i] != 0 || picture.samples_8bit[i + 1] != 255;
+        }
+        EXPECT_EQ(red, 0) << objects;
+    }
+}
+
+TEST_F(SceneRenderer, ASceneMovedBy1e7RendersLikeItsTwinAtTheOrigin) {
+    const auto scene_at = [](double offset) {
+        const auto o = [&](double v) {
+            return std::to_string(v + offset);
+        };
+        return R"({"image": {"width": 128, "height": 128},
+            "camera": {"eye": [)" +
+               o(0) + ", " + o(0.5) + ", " + o(3) + R"(], "at": [)" + o(0) + ", " + o(0) + ", " +
+               o(0) + R"(]},
+            "lights": [{"position": [)" +
+               o(1) + ", " + o(2) + ", " + o(3) + R"(, 1], "specular": [1, 1, 1]}],
+            "objects": [{"mesh": {"sphere": {"slices": 48, "stacks": 24}},
+                         "material": {"diffuse": [1, 0.8, 0], "specular": [1, 1, 1], "shininess": 40},
+                         "transform": [{"translate": [)" +
+               o(0) + ", " + o(0) + ", " + o(0) + "]}]}]}";
+    };
+    const auto origin = render(parse(scene_at(0)));
+    const auto moved = render(parse(scene_at(1e7)));
+    ASSERT_EQ(origin.samples_8bit.size(), moved.samples_8bit.size());
+    std::size_t off = 0;
+    for (std::size_t i = 0; i < origin.samples_8bit.size(); i += 3) {
+        bool pixel_off = false;
+        for (int c = 0; c < 3; ++c) {
+            pixel_off |=
+                std::abs(int(origin.samples_8bit[i + c]) - int(moved.samples_8bit[i + c])) > 1;
+        }
+        off += pixel_off;
+    }
+    EXPECT_LE(double(off) / double(origin.samples_8bit.size() / 3), 0.001);
+}
+
+TEST_F(SceneRenderer, ProgramsAreCachedPerShaderVariant) {
+    const std::size_t before = r().cached_program_count();
+    const std::string unique_variant = R"({"model": "phong", "shading": "fragment", "lights": [
+        {"position": [0, 0, 1, 0]}, {"position": [1, 1, 1, 0]}, {"position": [2, 2, 2, 0]}],
+        "objects": [{"mesh": {"box": {}}}], "image": {"width": 16, "height": 16}})";
+    render(parse(unique_variant));
+    EXPECT_EQ(r().cached_program_count(), before + 1);
+    // The same kinds of lights with other colours and positions: the same program.
+    render(parse(R"({"model": "phong", "shading": "fragment", "lights": [
+        {"position": [0, 1, 0, 0], "diffuse": [1, 0, 0]}, {"position": [3, 1, 1, 0]},
+        {"position": [2, 0, 2, 0]}], "objects": [{"mesh": {"sphere": {}}}],
+        "image": {"width": 16, "height": 16}})"));
+    EXPECT_EQ(r().cached_program_count(), before + 1);
+}
+
+TEST_F(SceneRenderer, RenderingIsDeterministicAcrossRunsAndContexts) {
+    const auto scene = parse(std::string(protocol::default_scene_json()));
+    const auto first =
+        renderer::encode(render(scene), renderer::image_format::png, scene.output.compression);
+    const auto second =
+        renderer::encode(render(scene), renderer::image_format::png, scene.output.compression);
+    ASSERT_TRUE(first.error.empty()) << first.error;
+    EXPECT_EQ(first.bytes, second.bytes);
+    renderer::scene_renderer other(renderer::gl_context::create());
+    const auto elsewhere = other.render(scene);
+    ASSERT_TRUE(elsewhere.picture.has_value()) << elsewhere.error;
+    const auto third =
+        renderer::encode(*elsewhere.picture, renderer::image_format::png, scene.output.compression);
+    EXPECT_EQ(first.bytes, third.bytes) << "a second context gives the same bytes";
+}
+
+// Decodes PNG or EXR bytes with OpenImageIO from memory.
+struct decoded {
+    int width = 0, height = 0, channels = 0;
+    std::vector<float> pixels;
+};
+
+decoded decode(const std::vector<unsigned char>& bytes, const char* name) {
+    decoded out;
+    OIIO::Filesystem::IOMemReader memory(bytes.data(), bytes.size());
+    // Keep the file's straight alpha as it is (OpenImageIO would premultiply on input).
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    OIIO::Filesystem::IOProxy* proxy = &memory;
+    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    auto input = OIIO::ImageInput::open(name, &config);
+    if (!input) {
+        ADD_FAILURE() << OIIO::geterror();
+        return out;
+    }
+    const OIIO::ImageSpec& spec = input->spec();
+    out.width = spec.width;
+    out.height = spec.height;
+    out.channels = spec.nchannels;
+    out.pixels.resize(std::size_t(spec.width) * spec.height * spec.nchannels);
+    input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, out.pixels.data());
+    return out;
+}
+
+TEST_F(SceneRenderer, PngIsRgbWhenOpaqueRgbaOtherwiseAndRoundTrips) {
+    const auto opaque = parse(std::string(protocol::default_scene_json()));
+    const auto picture = render(opaque);
+    const auto png =
+        renderer::encode(picture, renderer::image_format::png, opaque.output.compression);
+    ASSERT_TRUE(png.error.empty()) << png.error;
+    ASSERT_GT(png.bytes.size(), 33u);
+    EXPECT_EQ(png.bytes[1], 'P');
+    EXPECT_EQ(png.bytes[25], 2) << "IHDR colour type 2: RGB, no alpha channel";
+    const auto back = decode(png.bytes, "in.png");
+    ASSERT_EQ(back.channels, 3);
+    for (std::size_t i = 0; i < picture.samples_8bit.size(); ++i) {
+        ASSERT_EQ(std::lround(back.pixels[i] * 255), picture.samples_8bit[i]) << i;
+    }
+
+    const auto translucent = parse(R"({"image": {"width": 16, "height": 16,
+        "background": [1, 0, 0, 0.25]}, "objects": []})");
+    const auto rgba = renderer::encode(render(translucent), renderer::image_format::png,
+                                       translucent.output.compression);
+    EXPECT_EQ(rgba.bytes[25], 6) << "IHDR colour type 6: RGBA";
+    // Straight alpha in the file: red stays 255 at alpha 64 (OpenImageIO's writer would
+    // otherwise divide it by alpha once more).
+    const auto straight = decode(rgba.bytes, "in.png");
+    ASSERT_EQ(straight.channels, 4);
+    EXPECT_EQ(std::lround(straight.pixels[0] * 255), 255);
+    EXPECT_EQ(std::lround(straight.pixels[3] * 255), 64);
+}
+
+TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
+    const auto scene =
+        parse(R"({"image": {"width": 8, "height": 8}, "camera": {"projection": "orthographic"},
+        "objects": [{"mesh": {"plane": {"size": [10, 10]}},
+                     "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0], "emission": [3, 0.5, 0]},
+                     "transform": [{"rotate": {"angle": 90, "axis": [1, 0, 0]}}]}]})");
+    const auto exr = renderer::encode(render(scene, true), renderer::image_format::exr,
+                                      scene.output.compression);
+    ASSERT_TRUE(exr.error.empty()) << exr.error;
+    const auto back = decode(exr.bytes, "in.exr");
+    ASSERT_EQ(back.channels, 3);
+    EXPECT_FLOAT_EQ(back.pixels[0], 3.0f);
+    EXPECT_FLOAT_EQ(back.pixels[1], 0.5f);
+}
+
+} // namespace
