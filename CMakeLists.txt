@@ -24,6 +24,7 @@ find_package(glm REQUIRED)
 add_subdirectory(protocol)
 add_subdirectory(renderer)
 add_subdirectory(tools)
+add_subdirectory(bench)
 
 if(HALFWAY_BUILD_TESTS)
     enable_testing()

@@ -52,7 +52,10 @@ void print_usage(std::ostream& out) {
            "  --format F    png (default), exr (float colour, unclamped) or tiff; without it\n"
            "                the extension of OUT decides\n"
            "  --verbose     print the GL renderer and the stage timings on stderr\n"
-           "  HALFWAY_EGL_DEVICE=auto|surfaceless|INDEX|/dev/dri/... picks the EGL device\n"
+           "  --egl-device D  auto (default: a GPU if there is one, else Mesa surfaceless),\n"
+           "                surfaceless, an EGL device index, or a DRM node such as\n"
+           "                /dev/dri/renderD128; the environment variable HALFWAY_EGL_DEVICE\n"
+           "                sets the same\n"
            "\n"
            "Both take --LIMIT=N to override a limit, e.g. --max-width=1024.\n"
            "Limits (defaults in parentheses):\n";
@@ -187,6 +190,7 @@ int render(const std::vector<std::string>& args) {
     std::optional<std::string> output_path;
     std::optional<renderer::image_format> format;
     bool verbose = false;
+    renderer::context_options context = renderer::context_options_from_environment();
     for (std::size_t i = 0; i < args.size(); ++i) {
         const std::string& arg = args[i];
         const bool has_value = i + 1 < args.size();
@@ -199,6 +203,8 @@ int render(const std::vector<std::string>& args) {
                           << "' (png, exr or tiff)\n";
                 return exit_usage;
             }
+        } else if (arg == "--egl-device" && has_value) {
+            context.device = args[++i];
         } else if (arg == "--verbose" || arg == "-v") {
             verbose = true;
         } else if (arg == "--help" || arg == "-h") {
@@ -233,7 +239,7 @@ int render(const std::vector<std::string>& args) {
     }
     std::optional<renderer::scene_renderer> scene_renderer;
     try {
-        scene_renderer.emplace(renderer::gl_context::create());
+        scene_renderer.emplace(renderer::gl_context::create(context));
     } catch (const renderer::context_error& error) {
         std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
         return exit_no_context;

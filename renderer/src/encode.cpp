@@ -31,18 +31,25 @@ const format_entry& entry(image_format format) {
     return formats.front();
 }
 
-// zlib level for each preset. PNG filters stay off (png:filter 0, OpenImageIO's default,
-// which is libpng's PNG_NO_FILTERS... see docs/rendering.md for the measurement behind both).
-int png_level(protocol::compression_preset preset) {
+// zlib level and one fixed row filter for each preset, chosen by bench/png_encode.cpp
+// (docs/rendering.md has the table). libpng's adaptive choice (OpenImageIO's default, filter 0)
+// tries every filter on every row: at level 1 it costs 4x the time of the "up" filter alone
+// for a file 1% larger on the default scene.
+struct png_setting {
+    int level;
+    int filter; // libpng PNG_FILTER_* bits: 16 sub, 32 up
+};
+
+png_setting png_setting_for(protocol::compression_preset preset) {
     switch (preset) {
     case protocol::compression_preset::fast:
-        return 1;
+        return {1, 32};
     case protocol::compression_preset::balanced:
-        return 6;
+        return {6, 16};
     case protocol::compression_preset::small:
-        return 9;
+        return {9, 16};
     }
-    return 1;
+    return {1, 32};
 }
 
 } // namespace
@@ -93,8 +100,9 @@ encoded_image encode(const image& picture, image_format format,
     OIIO::Filesystem::IOProxy* proxy = &memory;
     spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
     if (format == image_format::png) {
-        spec.attribute("png:compressionLevel", png_level(compression));
-        spec.attribute("png:filter", 0);
+        const png_setting setting = png_setting_for(compression);
+        spec.attribute("png:compressionLevel", setting.level);
+        spec.attribute("png:filter", setting.filter);
     } else if (format == image_format::exr) {
         spec.attribute("compression",
                        compression == protocol::compression_preset::fast ? "zip" : "piz");

@@ -84,5 +84,46 @@ check("an unknown command is a usage error", r.returncode == 2)
 r = run("validate", "--help")
 check("help lists the limits", r.returncode == 0 and "--max-width" in r.stdout, r.stdout)
 
+# halfway render: the offline renderer as a script uses it.
+with tempfile.TemporaryDirectory() as tmp:
+    out = Path(tmp) / "default.png"
+    r = run("render", "--default", "-o", str(out))
+    check("render --default exits 0", r.returncode == 0, r.stderr)
+    data = out.read_bytes() if out.exists() else b""
+    check("render writes a PNG", data[:8] == b"\x89PNG\r\n\x1a\n", repr(data[:8]))
+    check("an opaque scene is an RGB PNG", len(data) > 25 and data[25] == 2, repr(data[25:26]))
+    width = int.from_bytes(data[16:20], "big") if len(data) > 24 else 0
+    check("the default scene is 512 wide", width == 512, str(width))
+    again = Path(tmp) / "again.png"
+    run("render", "--default", "-o", str(again))
+    check("identical scenes give identical bytes", again.exists() and again.read_bytes() == data)
+
+    piped = subprocess.run([halfway, "render", "-", "-o", "-"], capture_output=True, timeout=120,
+                           input=b'{"image": {"width": 8, "height": 4, "background": [0, 0, 1, 0.5]}, "objects": []}')
+    check("render reads stdin and writes stdout", piped.returncode == 0 and
+          piped.stdout[:4] == b"\x89PNG", piped.stderr.decode(errors="replace"))
+    check("a translucent scene is an RGBA PNG", len(piped.stdout) > 25 and piped.stdout[25] == 6)
+
+    exr = Path(tmp) / "hdr.exr"
+    r = run("render", "--default", "-o", str(exr))
+    check("the extension picks EXR", r.returncode == 0 and exr.exists() and
+          exr.read_bytes()[:4] == b"\x76\x2f\x31\x01", r.stderr)
+    tiff = Path(tmp) / "x.out"
+    r = run("render", "--default", "--format", "tiff", "-o", str(tiff))
+    check("--format tiff", r.returncode == 0 and tiff.read_bytes()[:2] in (b"II", b"MM"), r.stderr)
+
+    bad = Path(tmp) / "bad.json"
+    bad.write_text('{"objects": [], "camera": {"fovy": 200}}')
+    r = run("render", str(bad), "-o", str(Path(tmp) / "never.png"))
+    check("render of an invalid scene exits 1", r.returncode == 1, r.stderr)
+    check("and prints the problem document", json.loads(r.stderr or "{}").get("pointer") ==
+          "/camera/fovy", r.stderr)
+    check("and writes no file", not (Path(tmp) / "never.png").exists())
+    r = run("render", "--default", "-o", str(out), "--egl-device", "99")
+    check("a missing EGL device is a clear start-up error", r.returncode == 3 and
+          "99" in r.stderr, r.stderr)
+    r = run("render", "--default")
+    check("render without -o is a usage error", r.returncode == 2, r.stderr)
+
 print(f"cli: {passed} passed, {failed} failed")
 sys.exit(1 if failed else 0)
