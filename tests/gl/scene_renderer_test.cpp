@@ -460,3 +460,23 @@ TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
 }
 
 } // namespace
+
+namespace {
+
+TEST_F(SceneRenderer, AFailedJobLeavesNothingBehindForTheNext) {
+    const auto scene = parse(std::string(protocol::default_scene_json()));
+    const auto before = render(scene);
+    // A job the context cannot do (more samples than GL_MAX_SAMPLES: 8 on Mesa llvmpipe's 4),
+    // then translucent and multisampled jobs that leave other framebuffers and programs behind.
+    if (r().max_samples() < 8) {
+        const auto refused = r().render(parse(R"({"image": {"samples": 8}, "objects": []})"));
+        EXPECT_FALSE(refused.picture.has_value());
+    }
+    render(parse(R"({"image": {"samples": 4, "background": [0, 0, 0, 0.5]}, "shading": "fragment",
+        "objects": [{"mesh": {"torus": {}}, "material": {"diffuse": [1, 1, 1, 0.3]}}]})"));
+    const auto after = render(scene);
+    EXPECT_EQ(before.samples_8bit, after.samples_8bit);
+    EXPECT_TRUE(r().usable());
+}
+
+} // namespace
