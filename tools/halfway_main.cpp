@@ -244,16 +244,6 @@ int render(const std::vector<std::string>& args) {
         std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
         return exit_no_context;
     }
-    // The parser enforces max_samples; this context may support fewer samples than the limit
-    // allows (Mesa llvmpipe: 4), and the answer is the same problem document a limit gives.
-    if (parsed.value->image.samples > scene_renderer->max_samples()) {
-        bounds.max_samples = std::min(bounds.max_samples, scene_renderer->max_samples());
-        std::cerr << protocol::problem_document(
-                         protocol::parse_scene(*scene_input.text, bounds).faults)
-                         .dump(2, ' ', false, json::error_handler_t::replace)
-                  << "\n";
-        return exit_invalid;
-    }
     const auto rendered = scene_renderer->render(
         *parsed.value, {.float_samples = renderer::wants_float_samples(*format)});
     if (!rendered.picture) {

@@ -416,19 +416,23 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         result.error = "the GL context is unusable: " + context.unusable_reason();
         return result;
     }
-    if (scene.image.samples > max_samples) {
-        result.error = std::to_string(scene.image.samples) +
-                       " samples per pixel asked, this GL context supports at most " +
-                       std::to_string(max_samples);
-        return result;
-    }
     const auto start = clock_type::now();
     context.make_current();
+    // Samples beyond what the context's MSAA has (Mesa llvmpipe 22.3.6 stops at 4) are made up
+    // by rendering `supersample` columns per pixel and averaging them at read-back: 8 samples
+    // there are 4 MSAA samples in each of 2 columns. Never fewer samples than asked.
+    std::uint32_t gl_samples = scene.image.samples;
+    std::uint32_t supersample = 1;
+    while (gl_samples > max_samples) {
+        gl_samples /= 2;
+        supersample *= 2;
+    }
     const bool opaque = scene_is_opaque(scene);
-    const bool float_buffer = options.float_samples || !opaque;
+    const bool float_buffer = options.float_samples || !opaque || supersample > 1;
     // Opaque 8-bit images need no alpha channel at all; translucent ones are composited in
-    // premultiplied float so that dividing by alpha at read-back loses nothing.
-    const render_target::shape key{scene.image.width, scene.image.height, scene.image.samples,
+    // premultiplied float so that dividing by alpha at read-back loses nothing (and averaged
+    // columns are rounded once, at the end).
+    const render_target::shape key{scene.image.width * supersample, scene.image.height, gl_samples,
                                    static_cast<GLenum>(float_buffer ? GL_RGBA32F : GL_RGB8),
                                    scene_needs_depth(scene)};
     if (!target || target->key != key) {
@@ -528,10 +532,10 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
     }
     glBindFramebuffer(GL_READ_FRAMEBUFFER, target->read_framebuffer());
     image picture;
-    picture.width = key.width;
+    picture.width = scene.image.width;
     picture.height = key.height;
     picture.channels = opaque ? 3 : 4;
-    const std::size_t row_pixels = key.width;
+    const std::size_t row_pixels = key.width; // of the framebuffer: supersample x the image
     if (!float_buffer) {
         std::vector<std::uint8_t> raw(row_pixels * key.height * 3);
         glReadPixels(0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, raw.data());
@@ -547,17 +551,27 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         std::vector<float> raw(row_pixels * key.height * 4);
         glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, raw.data());
         const std::size_t channels = picture.channels;
-        std::vector<float> straight(row_pixels * key.height * channels);
+        const std::size_t image_width = picture.width;
+        std::vector<float> straight(image_width * key.height * channels);
         for (std::size_t y = 0; y < key.height; ++y) {
             const float* source = raw.data() + (key.height - 1 - y) * row_pixels * 4;
-            float* out = straight.data() + y * row_pixels * channels;
-            for (std::size_t x = 0; x < row_pixels; ++x) {
-                const float a = source[4 * x + 3];
+            float* out = straight.data() + y * image_width * channels;
+            for (std::size_t x = 0; x < image_width; ++x) {
+                // The mean of the pixel's columns, still premultiplied (a box filter).
+                std::array<float, 4> sum{};
+                for (std::size_t k = 0; k < supersample; ++k) {
+                    for (std::size_t c = 0; c < 4; ++c) {
+                        sum[c] += source[4 * (x * supersample + k) + c];
+                    }
+                }
+                for (float& v : sum) {
+                    v /= static_cast<float>(supersample);
+                }
+                const float a = sum[3];
                 // Back from premultiplied: where nothing covers the pixel, colour is 0.
                 const float inverse = a > 0 ? 1.0f / a : 0.0f;
                 for (std::size_t c = 0; c < 3; ++c) {
-                    out[channels * x + c] =
-                        opaque ? source[4 * x + c] : source[4 * x + c] * inverse;
+                    out[channels * x + c] = opaque ? sum[c] : sum[c] * inverse;
                 }
                 if (channels == 4) {
                     out[channels * x + 3] = a;

@@ -280,15 +280,12 @@ TEST_F(SceneRenderer, MultisamplingSmoothsEdgesAndKeepsArea) {
                                           {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]}]})";
     };
     const double square_pixels = (64.0 / 2) * (64.0 / 2); // side 1 in a view 2 high
+    // 8 samples exceed Mesa llvmpipe's GL_MAX_SAMPLES of 4: they come from 4 MSAA samples in
+    // each of 2 supersampled columns, and must smooth at least as well as 4.
+    int between_at_4 = 0;
     for (int samples : {1, 2, 4, 8}) {
-        if (std::uint32_t(samples) > r().max_samples()) {
-            // Mesa llvmpipe 22.3.6 stops at 4: the render must say so, not draw fewer.
-            const auto refused = r().render(parse(scene_for(samples)));
-            EXPECT_FALSE(refused.picture.has_value());
-            EXPECT_NE(refused.error.find("at most"), std::string::npos) << refused.error;
-            continue;
-        }
         const auto picture = render(parse(scene_for(samples)));
+        ASSERT_EQ(picture.width, 64u);
         int between = 0;
         double total = 0;
         for (std::size_t i = 0; i < picture.samples_8bit.size(); i += 3) {
@@ -300,6 +297,12 @@ TEST_F(SceneRenderer, MultisamplingSmoothsEdgesAndKeepsArea) {
             EXPECT_EQ(between, 0);
         } else {
             EXPECT_GT(between, 50) << samples;
+        }
+        if (samples == 4) {
+            between_at_4 = between;
+        }
+        if (samples == 8) {
+            EXPECT_GE(between, between_at_4) << "8 samples give at least 4's intermediate levels";
         }
         EXPECT_NEAR(total, square_pixels, square_pixels * 0.02) << samples;
     }
@@ -463,15 +466,12 @@ TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
 
 namespace {
 
-TEST_F(SceneRenderer, AFailedJobLeavesNothingBehindForTheNext) {
+TEST_F(SceneRenderer, EarlierJobsLeaveNothingBehindForTheNext) {
     const auto scene = parse(std::string(protocol::default_scene_json()));
     const auto before = render(scene);
-    // A job the context cannot do (more samples than GL_MAX_SAMPLES: 8 on Mesa llvmpipe's 4),
-    // then translucent and multisampled jobs that leave other framebuffers and programs behind.
-    if (r().max_samples() < 8) {
-        const auto refused = r().render(parse(R"({"image": {"samples": 8}, "objects": []})"));
-        EXPECT_FALSE(refused.picture.has_value());
-    }
+    // Translucent, supersampled and multisampled jobs that leave other framebuffers and
+    // programs behind.
+    render(parse(R"({"image": {"samples": 8}, "objects": [{"mesh": {"box": {}}}]})"));
     render(parse(R"({"image": {"samples": 4, "background": [0, 0, 0, 0.5]}, "shading": "fragment",
         "objects": [{"mesh": {"torus": {}}, "material": {"diffuse": [1, 1, 1, 0.3]}}]})"));
     const auto after = render(scene);

@@ -61,9 +61,8 @@ public:
 
     const backend_info& info() const;
     bool usable() const;
-    // GL_MAX_SAMPLES of this context: the most MSAA samples render() can honour (4 on Mesa
-    // llvmpipe 22.3.6). A scene asking for more fails rather than silently getting fewer;
-    // callers lower protocol::limits::max_samples to this so the parser refuses it first.
+    // GL_MAX_SAMPLES of this context (4 on Mesa llvmpipe 22.3.6). A scene asking for more
+    // samples still gets them: MSAA with this many, times horizontal supersampling.
     std::uint32_t max_samples() const;
     std::size_t cached_program_count() const;
 
