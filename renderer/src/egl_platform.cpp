@@ -51,11 +51,12 @@ std::string device_string(EGLDeviceEXT device, EGLint name) {
     return value;
 }
 
-// The counts behind display_ref. Never destroyed: a gl_context that outlives static
-// destruction (a detached thread at exit) must still find it.
+// The displays this process initialized, with the counts behind display_ref. Never destroyed:
+// a gl_context that outlives static destruction (a detached thread at exit) must still find it.
 struct registry {
     struct entry {
         std::size_t references = 0;
+        bool initialized = false;
         EGLint major = 0;
         EGLint minor = 0;
     };
@@ -254,7 +255,7 @@ display_ref display_ref::acquire(EGLDisplay display, std::string& error) {
     auto& r = displays();
     const std::lock_guard lock(r.mutex);
     auto& entry = r.displays[display];
-    if (entry.references == 0) {
+    if (!entry.initialized) {
         EGLint major = 0;
         EGLint minor = 0;
         if (eglInitialize(display, &major, &minor) != EGL_TRUE) {
@@ -262,6 +263,7 @@ display_ref display_ref::acquire(EGLDisplay display, std::string& error) {
             r.displays.erase(display);
             return ref;
         }
+        entry.initialized = true;
         entry.major = major;
         entry.minor = minor;
     }
@@ -302,13 +304,9 @@ void display_ref::reset() noexcept {
     auto& r = displays();
     const std::lock_guard lock(r.mutex);
     const auto it = r.displays.find(display_);
-    if (it != r.displays.end() && --it->second.references == 0) {
-        r.displays.erase(it);
-        // The last reference: no gl_context of ours has a context on this display any more.
-        // A failure here leaves nothing to do (the process keeps a display it cannot end).
-        if (eglTerminate(display_) != EGL_TRUE) {
-            (void)eglGetError();
-        }
+    if (it != r.displays.end() && it->second.references > 0) {
+        // At zero the display stays initialized for the next gl_context (see the header).
+        --it->second.references;
     }
     display_ = EGL_NO_DISPLAY;
 }

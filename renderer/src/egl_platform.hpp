@@ -76,15 +76,23 @@ struct display_extensions {
 
 // A reference to an initialized EGLDisplay. EGL returns the same EGLDisplay for the same
 // platform and native display everywhere in a process, and one eglTerminate ends it for every
-// user (EGL_KHR_display_reference, which would count for us, is not in Mesa 22.3.6). So the
-// references are counted here, process-wide: the first one calls eglInitialize, the last one
-// eglTerminate, both under one mutex so that a terminate and an initialize of the same display
-// on two threads cannot interleave. Move-only.
+// user, so two gl_contexts on one display must not terminate it under each other
+// (EGL_KHR_display_reference, which would count for us, is not in Mesa 22.3.6).
+//
+// The first reference calls eglInitialize, under one process-wide mutex. No reference calls
+// eglTerminate, not even the last: the display stays initialized until the process exits
+// (Mesa's libEGL finalizes its displays in its own atexit handler). Why, on Mesa 22.3.6:
+// eglTerminate dlcloses the DRI driver (swrast_dri.so, LLVM included), so the next context
+// would reload it and JIT again, and memory that the driver keeps in its static data (112 bytes
+// after transform feedback on llvmpipe) is lost at each unload. LeakSanitizer reports those
+// blocks, and no suppression can name the driver: by the time it reports, the library is
+// unmapped and its frames are misattributed to the executable. The counts stay for tests and
+// diagnostics. Move-only.
 class display_ref {
 public:
     display_ref() = default;
-    // Initializes the display (or takes another reference to it). On failure returns an empty
-    // ref and sets `error` to the EGL error name.
+    // Initializes the display if this process has not yet, and takes a reference to it. On
+    // failure returns an empty ref and sets `error` to the EGL error name.
     static display_ref acquire(EGLDisplay display, std::string& error);
     ~display_ref();
     display_ref(display_ref&& other) noexcept;
@@ -110,7 +118,7 @@ private:
     std::string extension_string_;
 };
 
-// How many display_refs hold `display` now (0 when none): for tests of the counting.
+// How many display_refs hold `display` now (0 when none, initialized or not): for tests.
 std::size_t display_reference_count(EGLDisplay display);
 
 } // namespace halfway::renderer::egl

@@ -125,8 +125,8 @@ struct gl_context::impl {
     impl(const impl&) = delete;
     impl& operator=(const impl&) = delete;
 
-    // Reverse order of creation: not current, context, display (the display only when no
-    // other gl_context uses it: display_ref counts).
+    // Reverse order of creation: not current, context, display reference (which leaves the
+    // display initialized for the next context: egl_platform.hpp says why).
     ~impl() {
         if (context != EGL_NO_CONTEXT) {
             if (current_gl_context() == context) {

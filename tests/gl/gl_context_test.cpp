@@ -272,8 +272,8 @@ TEST(gl_context, two_contexts_render_on_two_threads_at_once) {
     }
 }
 
-// Contexts on one display share its initialization: destroying one must not eglTerminate the
-// display under the other.
+// Contexts on one display share its initialization: destroying one must not end the display
+// under the other (one eglTerminate would end it for every context of the process).
 TEST(gl_context, contexts_on_one_display_count_references_to_it) {
     auto first = gl_context::create();
     const EGLDisplay display = eglGetCurrentDisplay();
@@ -295,14 +295,19 @@ TEST(gl_context, contexts_on_one_display_count_references_to_it) {
     EXPECT_TRUE(first.check_health());
 }
 
-TEST(gl_context, a_display_terminated_by_its_last_context_initializes_again) {
+// The display outlives its last context (it stays initialized) and serves the next one.
+TEST(gl_context, a_display_without_contexts_serves_the_next_one) {
     EGLDisplay display = EGL_NO_DISPLAY;
     {
         auto context = gl_context::create();
         display = eglGetCurrentDisplay();
     }
+    EXPECT_EQ(eglGetCurrentContext(), EGL_NO_CONTEXT) << "destruction releases the context";
     EXPECT_EQ(halfway::renderer::egl::display_reference_count(display), 0u);
+    EXPECT_NE(eglQueryString(display, EGL_VERSION), nullptr) << "still initialized";
     auto again = gl_context::create();
+    EXPECT_EQ(eglGetCurrentDisplay(), display);
+    EXPECT_EQ(halfway::renderer::egl::display_reference_count(display), 1u);
     offscreen_target target;
     target.clear({1.0f, 1.0f, 1.0f, 1.0f});
     EXPECT_TRUE(target.all({255, 255, 255, 255}));

@@ -79,6 +79,8 @@ public:
     // context_error naming every attempt when no display gives one.
     static gl_context create(const context_options& options = context_options_from_environment());
 
+    // Destroys the context (after making no context current, if it is current on the calling
+    // thread). Its display stays initialized for the next gl_context.
     ~gl_context();
     gl_context(gl_context&& other) noexcept;
     gl_context& operator=(gl_context&& other) noexcept;
