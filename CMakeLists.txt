@@ -23,6 +23,7 @@ find_package(glm REQUIRED)
 
 add_subdirectory(protocol)
 add_subdirectory(renderer)
+add_subdirectory(server)
 add_subdirectory(tools)
 add_subdirectory(bench)
 

@@ -10,7 +10,7 @@ cd "$(dirname "$0")"
 # Debian 12 packages the build and the tests need. One list, so `serve` and `test` agree.
 packages=(
     ca-certificates cmake ninja-build g++ git pkg-config
-    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev
+    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev libboost1.81-dev
     libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
     python3 python3-jsonschema
     clang-format-14
@@ -62,12 +62,15 @@ case "${1:-}" in
 serve)
     install_missing
     build build
-    # Until the daemon exists (issue 4), the main job is the offline renderer: the embedded
-    # default scene (the classic lit gold sphere under a red light) rendered to out/default.png.
+    # The embedded default scene (the classic lit gold sphere under a red light), rendered
+    # offline as a check of the GL stack, then the daemon in the foreground (Ctrl-C stops it).
     mkdir -p out
     ./build/tools/halfway render --default -o out/default.png --verbose
     log "wrote out/default.png (content hash $(./build/tools/halfway validate --hash --default))"
-    log "render your own: ./build/tools/halfway render scene.json -o out.png"
+    port=${HALFWAY_PORT:-8080}
+    log "starting halfwayd; render the default scene with:"
+    log "  curl --data-binary @protocol/default_scene.json -H 'Content-Type: application/json' -o out.png http://127.0.0.1:$port/v1/render"
+    exec ./build/server/halfwayd --port "$port"
     ;;
 test)
     install_missing

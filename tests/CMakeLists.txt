@@ -41,3 +41,4 @@ add_test(NAME fuzz_replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/s
                                   ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus)
 set_tests_properties(fuzz_replay PROPERTIES LABELS unit TIMEOUT 300)
 add_subdirectory(gl)
+add_subdirectory(integration)

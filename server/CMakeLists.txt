@@ -1,0 +1,30 @@
+# server: the halfwayd daemon on Boost.Beast / Boost.Asio: listener, sessions, the bounded job
+# queue, the render workers (each owning its GL context on its own thread), signals and the one
+# mapping from protocol error codes to HTTP statuses. See docs/daemon.md.
+find_package(Boost 1.81 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(halfway_server
+    src/app_state.cpp
+    src/http_negotiation.cpp
+    src/http_problem.cpp
+    src/job_queue.cpp
+    src/listener.cpp
+    src/server.cpp
+    src/server_config.cpp
+    src/session.cpp
+    src/worker_pool.cpp
+)
+add_library(halfway::server ALIAS halfway_server)
+target_include_directories(halfway_server PUBLIC include PRIVATE src)
+# Boost::headers is an imported target, so its include directory is a SYSTEM one and Beast's own
+# warnings never meet -Werror.
+target_link_libraries(halfway_server PUBLIC halfway::renderer Boost::headers Threads::Threads)
+target_compile_definitions(halfway_server PUBLIC BOOST_ASIO_NO_DEPRECATED
+                                          PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
+halfway_target_defaults(halfway_server)
+
+add_executable(halfwayd src/halfwayd_main.cpp)
+target_link_libraries(halfwayd PRIVATE halfway::server)
+target_compile_definitions(halfwayd PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
+halfway_target_defaults(halfwayd)

@@ -1,0 +1,74 @@
+#pragma once
+
+#include <halfway/server/job_queue.hpp>
+#include <halfway/server/server_config.hpp>
+#include <halfway/server/worker_pool.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+
+namespace halfway::server {
+
+// What every session shares: configuration, the queue, the workers and the shutdown state.
+// Sessions hold it by shared_ptr, so it outlives the last of them.
+//
+// Threading: config is read-only after construction; queue and workers are thread-safe; the
+// atomics are written by the I/O thread and read anywhere.
+class app_state {
+public:
+    explicit app_state(server_config configuration);
+    ~app_state();
+    app_state(const app_state&) = delete;
+    app_state& operator=(const app_state&) = delete;
+
+    const server_config config;
+    job_queue queue;
+    worker_pool workers;
+
+    // Set on the first SIGTERM / SIGINT: /readyz answers 503, answers carry Connection: close.
+    std::atomic<bool> draining{false};
+    // Render requests queued or running whose answer is not written yet; the drain waits for 0.
+    std::atomic<std::size_t> renders_in_flight{0};
+
+    // The daemon's version, and the renderer version that goes into every ETag: a change to
+    // what the renderer draws must change it.
+    static std::string_view version();
+    static std::string_view renderer_version();
+
+    // A fresh request id: a per-process random prefix and a counter.
+    std::string next_request_id();
+    // /readyz: every worker holds a usable context, the queue has room, no drain has begun.
+    bool ready() const;
+
+private:
+    std::string id_prefix_;
+    std::atomic<std::uint64_t> id_counter_{0};
+};
+
+// Counts one render request in flight for as long as it lives (moved, never copied).
+class in_flight_token {
+public:
+    explicit in_flight_token(std::atomic<std::size_t>& counter) : counter_(&counter) {
+        ++*counter_;
+    }
+    in_flight_token(in_flight_token&& other) noexcept
+        : counter_(std::exchange(other.counter_, nullptr)) {}
+    in_flight_token& operator=(in_flight_token&&) = delete;
+    in_flight_token(const in_flight_token&) = delete;
+    in_flight_token& operator=(const in_flight_token&) = delete;
+    ~in_flight_token() {
+        if (counter_ != nullptr) {
+            --*counter_;
+        }
+    }
+
+private:
+    std::atomic<std::size_t>* counter_;
+};
+
+} // namespace halfway::server

@@ -1,0 +1,30 @@
+#pragma once
+
+// Header parsing that needs no socket: Content-Type, Accept, ETag and If-None-Match.
+
+#include <halfway/renderer/encode.hpp>
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace halfway::server {
+
+// Whether a Content-Type value names application/json (parameters such as charset ignored).
+bool is_json_media_type(std::string_view content_type);
+
+// The output format an Accept value asks for: the supported type with the highest q, a more
+// specific range winning ties (image/tiff over */*), then png, exr, tiff in that order. An
+// absent or empty Accept is png. nullopt: nothing supported is acceptable (406).
+std::optional<renderer::image_format> negotiate_format(std::string_view accept);
+
+// The strong entity tag of a render: the canonical scene hash, the output format and the
+// renderer version, quoted: "sha256:...;png;halfway-0.1.0".
+std::string make_etag(std::string_view content_hash, renderer::image_format format,
+                      std::string_view renderer_version);
+
+// Whether an If-None-Match value matches `etag` (weak comparison, as RFC 9110 13.1.2 asks:
+// W/ prefixes are ignored; "*" matches anything).
+bool if_none_match_matches(std::string_view if_none_match, std::string_view etag);
+
+} // namespace halfway::server

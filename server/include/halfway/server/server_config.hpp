@@ -1,0 +1,36 @@
+#pragma once
+
+#include <halfway/protocol/limits.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace halfway::server {
+
+// Everything halfwayd is configured with at start (flags and environment, docs/daemon.md).
+struct server_config {
+    std::string bind = "127.0.0.1";
+    std::uint16_t port = 8080; // 0: an ephemeral port, printed on the first stdout line
+    unsigned workers = 1;      // render threads, each with its own GL context
+    std::string egl_device = "auto";
+    protocol::limits limits; // queue_capacity and max_body_bytes among them
+
+    std::uint32_t max_header_bytes = 16 * 1024;       // 431 past it
+    std::chrono::milliseconds header_timeout{10'000}; // first request: until its headers are in
+    std::chrono::milliseconds idle_timeout{30'000};   // keep-alive: until the next headers are in
+    std::chrono::milliseconds body_timeout{30'000};   // reading the body once headers are in
+    std::chrono::milliseconds write_timeout{30'000};  // writing one response
+    std::chrono::milliseconds drain_timeout{30'000};  // SIGTERM: queued and running jobs
+};
+
+// The number of render workers when --workers is not given, from the core count. On Mesa
+// llvmpipe every context already rasterises with LP_NUM_THREADS threads (default: one per
+// core), so one worker keeps a small machine busy; more workers only pay off where there are
+// enough cores for workers x rasteriser threads to stay near the core count.
+unsigned default_worker_count(unsigned cores);
+
+// LP_NUM_THREADS for `workers` workers on `cores` cores: workers x threads ~ cores.
+unsigned rasteriser_threads(unsigned cores, unsigned workers);
+
+} // namespace halfway::server

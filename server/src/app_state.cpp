@@ -1,0 +1,49 @@
+#include <halfway/server/app_state.hpp>
+
+#include <cstdio>
+#include <random>
+
+namespace halfway::server {
+
+namespace {
+
+renderer::context_options context_options_of(const server_config& config) {
+    renderer::context_options options;
+    options.device = config.egl_device;
+    return options;
+}
+
+} // namespace
+
+app_state::app_state(server_config configuration)
+    : config(std::move(configuration)), queue(config.limits.queue_capacity),
+      workers(queue, config.workers, context_options_of(config)) {
+    std::random_device entropy;
+    char prefix[9];
+    std::snprintf(prefix, sizeof prefix, "%08x", static_cast<unsigned>(entropy()));
+    id_prefix_ = prefix;
+}
+
+app_state::~app_state() {
+    // Before the members go: the workers' destructor joins threads that wait in pop() until
+    // the queue is closed (a daemon that fails to bind ends here without any drain).
+    queue.close();
+}
+
+std::string_view app_state::version() {
+    return HALFWAY_VERSION;
+}
+
+std::string_view app_state::renderer_version() {
+    return "halfway-" HALFWAY_VERSION;
+}
+
+std::string app_state::next_request_id() {
+    return id_prefix_ + "-" + std::to_string(++id_counter_);
+}
+
+bool app_state::ready() const {
+    return !draining.load() && workers.ready_count() == workers.size() && !queue.full();
+}
+
+} // namespace halfway::server

@@ -1,0 +1,216 @@
+// halfwayd: the render daemon. Flags and environment variables are described by --help and in
+// docs/daemon.md.
+
+#include <halfway/protocol/limits.hpp>
+#include <halfway/server/server.hpp>
+
+#include <algorithm>
+#include <charconv>
+#include <cstdlib>
+#include <exception>
+#include <functional>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace protocol = halfway::protocol;
+namespace server = halfway::server;
+
+// One setting that a flag (--name=VALUE or --name VALUE) and an environment variable
+// (HALFWAY_NAME) can both set. `apply` returns an error sentence, or "" on success.
+struct option {
+    std::string name; // "max-width"
+    std::string description;
+    std::string default_text;
+    std::function<std::string(server::server_config&, std::string_view)> apply;
+};
+
+template <typename Number>
+std::string parse_number(std::string_view text, Number& out, Number min_value) {
+    Number value{};
+    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (error != std::errc{} || end != text.data() + text.size() || value < min_value) {
+        return "'" + std::string(text) + "' is not a number >= " + std::to_string(min_value);
+    }
+    out = value;
+    return {};
+}
+
+std::string env_name(std::string_view flag) {
+    std::string name = "HALFWAY_";
+    for (const char c : flag) {
+        name += c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    }
+    return name;
+}
+
+std::vector<option> make_options() {
+    const server::server_config defaults;
+    std::vector<option> options;
+    options.push_back({"port", "TCP port; 0 picks an ephemeral one", std::to_string(defaults.port),
+                       [](server::server_config& c, std::string_view v) {
+                           unsigned port = 0;
+                           if (auto e = parse_number(v, port, 0u); !e.empty()) {
+                               return e;
+                           }
+                           if (port > 65535) {
+                               return std::string("port must be at most 65535");
+                           }
+                           c.port = static_cast<std::uint16_t>(port);
+                           return std::string();
+                       }});
+    options.push_back({"bind", "address to listen on", defaults.bind,
+                       [](server::server_config& c, std::string_view v) {
+                           c.bind = std::string(v);
+                           return std::string();
+                       }});
+    options.push_back({"workers", "render threads, each with its own GL context",
+                       "1 per 4 cores, at least 1",
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.workers, 1u);
+                       }});
+    options.push_back({"egl-device",
+                       "auto, surfaceless, an EGL device index or a DRM node such as "
+                       "/dev/dri/renderD128",
+                       defaults.egl_device, [](server::server_config& c, std::string_view v) {
+                           c.egl_device = std::string(v);
+                           return std::string();
+                       }});
+    options.push_back({"max-header-bytes", "request header bytes (431 past it)",
+                       std::to_string(defaults.max_header_bytes),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.max_header_bytes, 1u);
+                       }});
+    using member = std::chrono::milliseconds server::server_config::*;
+    const std::pair<const char*, member> timeouts[] = {
+        {"header-timeout-ms", &server::server_config::header_timeout},
+        {"idle-timeout-ms", &server::server_config::idle_timeout},
+        {"body-timeout-ms", &server::server_config::body_timeout},
+        {"write-timeout-ms", &server::server_config::write_timeout},
+        {"drain-timeout-ms", &server::server_config::drain_timeout},
+    };
+    for (const auto& [name, field] : timeouts) {
+        options.push_back({name, "milliseconds (docs/daemon.md)",
+                           std::to_string((defaults.*field).count()),
+                           [field](server::server_config& c, std::string_view v) {
+                               std::uint64_t ms = 0;
+                               if (auto e = parse_number(v, ms, std::uint64_t{1}); !e.empty()) {
+                                   return e;
+                               }
+                               c.*field = std::chrono::milliseconds(ms);
+                               return std::string();
+                           }});
+    }
+    const auto limit_defaults = protocol::to_json(defaults.limits);
+    for (const auto& field : protocol::limit_fields()) {
+        std::string flag(field.name);
+        std::replace(flag.begin(), flag.end(), '_', '-');
+        options.push_back(
+            {flag, std::string(field.description),
+             limit_defaults.at(std::string(field.name)).dump(),
+             [name = std::string(field.name)](server::server_config& c, std::string_view v) {
+                 return protocol::set_limit(c.limits, name, v);
+             }});
+    }
+    return options;
+}
+
+void print_usage(std::ostream& out, const std::vector<option>& options) {
+    out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--LIMIT=N]...\n"
+           "\n"
+           "Serves the halfway render API over HTTP/1.1 (docs/daemon.md). Prints\n"
+           "'listening on http://ADDR:PORT' as the first line on stdout once accepting.\n"
+           "SIGTERM or SIGINT drains the queue and exits 0; a second signal exits at once.\n"
+           "\n"
+           "Every option is also read from the environment as HALFWAY_NAME (for example\n"
+           "HALFWAY_MAX_WIDTH=1024); a flag wins over the environment.\n"
+           "LP_NUM_THREADS (Mesa llvmpipe) is set to cores / workers unless already set.\n"
+           "\n";
+    for (const auto& item : options) {
+        out << "  --" << item.name << "=VALUE  " << item.description << " (" << item.default_text
+            << ")\n";
+    }
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    const std::vector<std::string> args(argv + 1, argv + argc);
+    const auto options = make_options();
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    server::server_config config;
+    config.workers = server::default_worker_count(cores);
+
+    const auto find = [&](std::string_view name) -> const option* {
+        for (const auto& item : options) {
+            if (item.name == name) {
+                return &item;
+            }
+        }
+        return nullptr;
+    };
+
+    // The environment first, so that flags override it.
+    for (const auto& item : options) {
+        if (const char* value = std::getenv(env_name(item.name).c_str());
+            value != nullptr && *value != '\0') {
+            if (const auto error = item.apply(config, value); !error.empty()) {
+                std::cerr << "halfwayd: " << env_name(item.name) << ": " << error << "\n";
+                return server::exit_usage;
+            }
+        }
+    }
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        const std::string& arg = args[i];
+        if (arg == "--help" || arg == "-h") {
+            print_usage(std::cout, options);
+            return server::exit_ok;
+        }
+        if (arg.rfind("--", 0) != 0) {
+            std::cerr << "halfwayd: unexpected argument '" << arg << "'\n";
+            print_usage(std::cerr, options);
+            return server::exit_usage;
+        }
+        const auto equals = arg.find('=');
+        const std::string name =
+            arg.substr(2, equals == std::string::npos ? std::string::npos : equals - 2);
+        const option* item = find(name);
+        if (item == nullptr) {
+            std::cerr << "halfwayd: unknown option --" << name << "\n";
+            print_usage(std::cerr, options);
+            return server::exit_usage;
+        }
+        std::string value;
+        if (equals != std::string::npos) {
+            value = arg.substr(equals + 1);
+        } else if (i + 1 < args.size()) {
+            value = args[++i];
+        } else {
+            std::cerr << "halfwayd: --" << name << " needs a value\n";
+            return server::exit_usage;
+        }
+        if (const auto error = item->apply(config, value); !error.empty()) {
+            std::cerr << "halfwayd: --" << name << ": " << error << "\n";
+            return server::exit_usage;
+        }
+    }
+
+    // llvmpipe sizes its rasteriser thread pool from LP_NUM_THREADS when the first context is
+    // made. Set here, before any thread exists (setenv is not thread-safe), so that workers x
+    // rasteriser threads stays near the core count; a value from the user is kept.
+    if (std::getenv("LP_NUM_THREADS") == nullptr) {
+        const std::string threads =
+            std::to_string(server::rasteriser_threads(cores, config.workers));
+        ::setenv("LP_NUM_THREADS", threads.c_str(), 0);
+    }
+
+    try {
+        return server::run_server(config, std::cout);
+    } catch (const std::exception& error) {
+        std::cerr << "halfwayd: " << error.what() << "\n";
+        return server::exit_usage;
+    }
+}

@@ -1,0 +1,116 @@
+#include <halfway/server/app_state.hpp>
+#include <halfway/server/listener.hpp>
+#include <halfway/server/net.hpp>
+#include <halfway/server/server.hpp>
+
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+
+namespace halfway::server {
+
+namespace {
+
+// Polls the drain on the I/O thread: stops the io_context once every render request has been
+// answered, or when the drain timeout has passed.
+class drain_watch : public std::enable_shared_from_this<drain_watch> {
+public:
+    drain_watch(net::io_context& context, std::shared_ptr<app_state> state, bool& timed_out)
+        : context_(context), timer_(context), state_(std::move(state)),
+          deadline_(std::chrono::steady_clock::now() + state_->config.drain_timeout),
+          timed_out_(timed_out) {}
+
+    void check() {
+        if (state_->renders_in_flight.load() == 0) {
+            context_.stop();
+            return;
+        }
+        if (std::chrono::steady_clock::now() >= deadline_) {
+            timed_out_ = true;
+            context_.stop();
+            return;
+        }
+        timer_.expires_after(std::chrono::milliseconds(20));
+        timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+            if (!ec) {
+                self->check();
+            }
+        });
+    }
+
+private:
+    net::io_context& context_;
+    net::steady_timer timer_;
+    std::shared_ptr<app_state> state_;
+    std::chrono::steady_clock::time_point deadline_;
+    bool& timed_out_;
+};
+
+} // namespace
+
+int run_server(const server_config& config, std::ostream& announce) {
+    auto state = std::make_shared<app_state>(config);
+    const unsigned started = state->workers.start();
+    for (const auto& error : state->workers.start_errors()) {
+        std::cerr << "halfwayd: no OpenGL context: " << error << "\n";
+    }
+    if (started == 0) {
+        state->queue.close();
+        state->workers.join();
+        return exit_no_context;
+    }
+    const auto backend = state->workers.backend();
+    std::cerr << "halfwayd: " << state->workers.size() << " worker(s) on " << backend.gl_renderer
+              << " (" << backend.device << ")\n";
+
+    // One I/O thread: parsing and validation are cheap next to a render, and the rendering
+    // itself runs on the worker threads. Sessions still use strands, so more I/O threads would
+    // only need more threads calling run().
+    net::io_context context{1};
+    auto accepting = std::make_shared<listener>(
+        context, tcp::endpoint{net::ip::make_address(config.bind), config.port}, state);
+    accepting->run();
+
+    bool timed_out = false;
+    net::signal_set signals(context, SIGINT, SIGTERM);
+    signals.async_wait([&](beast::error_code ec, int signal_number) {
+        if (ec) {
+            return;
+        }
+        std::cerr << "halfwayd: signal " << signal_number << ": draining\n";
+        // Phase one: no new work. Readiness fails, the acceptor closes, the queue refuses.
+        state->draining = true;
+        accepting->stop();
+        state->queue.close();
+        // A second signal means now.
+        signals.async_wait([](beast::error_code second_ec, int) {
+            if (!second_ec) {
+                std::cerr << "halfwayd: second signal: exiting now\n";
+                std::_Exit(exit_drain_timeout);
+            }
+        });
+        // Phase two: wait for the answers of queued and running jobs, bounded.
+        std::make_shared<drain_watch>(context, state, timed_out)->check();
+    });
+
+    const auto endpoint = accepting->local_endpoint();
+    const std::string address = endpoint.address().is_v6()
+                                    ? "[" + endpoint.address().to_string() + "]"
+                                    : endpoint.address().to_string();
+    announce << "listening on http://" << address << ":" << endpoint.port() << std::endl;
+
+    context.run();
+
+    if (timed_out) {
+        // A job is still running on a worker; joining it could wait forever.
+        std::cerr << "halfwayd: drain timeout: exiting with jobs unfinished\n";
+        std::_Exit(exit_drain_timeout);
+    }
+    // The queue is closed and empty and nothing is running: the workers end now, destroying
+    // their contexts on their own threads.
+    state->workers.join();
+    std::cerr << "halfwayd: drained, exiting\n";
+    return exit_ok;
+}
+
+} // namespace halfway::server

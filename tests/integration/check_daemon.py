@@ -1,0 +1,476 @@
+#!/usr/bin/python3
+"""The daemon as its clients see it: halfwayd on an ephemeral port, over plain HTTP.
+
+usage: check_daemon.py HALFWAYD HALFWAY
+
+Starts build/server/halfwayd --port 0 (several times, with different limits), reads the
+"listening on http://ADDR:PORT" line and checks every endpoint and status of the daemon slice
+(docs/daemon.md): /healthz, /readyz, /v1/info, /v1/scene.schema.json, POST /v1/render with
+Accept negotiation, ETag and If-None-Match, Server-Timing, the problem documents of 400, 404,
+405, 406, 413, 415 and 431, Expect: 100-continue, keep-alive, queue_full with Retry-After,
+SIGTERM with a job in flight, and concurrent clients each getting the bytes `halfway render`
+writes for the same scene. Standard library only.
+"""
+
+import http.client
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+DEFAULT_SCENE_PATH = os.path.join(ROOT, "protocol", "default_scene.json")
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+passed = 0
+failed = 0
+
+
+def check(condition, what, extra=""):
+    global passed, failed
+    if condition:
+        passed += 1
+    else:
+        failed += 1
+        print(f"FAIL: {what}" + (f" ({extra})" if extra else ""), flush=True)
+    return condition
+
+
+class Daemon:
+    """One halfwayd process; its stderr (the request log) goes to a temporary file."""
+
+    def __init__(self, binary, *args, env_extra=None):
+        self.log = tempfile.TemporaryFile()
+        env = dict(os.environ)
+        env.update(env_extra or {})
+        self.process = subprocess.Popen([binary, "--port", "0", *args], stdout=subprocess.PIPE,
+                                        stderr=self.log, env=env)
+        line = [None]
+
+        def read_first_line():
+            line[0] = self.process.stdout.readline().decode()
+
+        reader = threading.Thread(target=read_first_line, daemon=True)
+        reader.start()
+        reader.join(60)
+        match = re.fullmatch(r"listening on http://(127\.0\.0\.1):(\d+)\n", line[0] or "")
+        if not match:
+            self.process.kill()
+            raise RuntimeError(f"halfwayd did not announce itself: {line[0]!r}\n" + self.stderr())
+        self.host = match.group(1)
+        self.port = int(match.group(2))
+
+    def connection(self, timeout=120):
+        return http.client.HTTPConnection(self.host, self.port, timeout=timeout)
+
+    def request(self, method, path, body=None, headers=None, timeout=120):
+        connection = self.connection(timeout)
+        try:
+            connection.request(method, path, body=body, headers=headers or {})
+            response = connection.getresponse()
+            data = response.read()
+            return response.status, {k.lower(): v for k, v in response.getheaders()}, data
+        finally:
+            connection.close()
+
+    def render(self, scene_text, headers=None, timeout=120):
+        all_headers = {"Content-Type": "application/json"}
+        all_headers.update(headers or {})
+        return self.request("POST", "/v1/render", scene_text.encode(), all_headers, timeout)
+
+    def stderr(self):
+        self.log.seek(0)
+        return self.log.read().decode(errors="replace")
+
+    def stop(self, timeout=60):
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            return None
+
+
+def problem(status, headers, body, expected_status, expected_code, what):
+    """Checks a problem document; returns it (or {})."""
+    check(status == expected_status, f"{what}: status {expected_status}", f"got {status}")
+    check(headers.get("content-type") == "application/problem+json",
+          f"{what}: application/problem+json", headers.get("content-type"))
+    try:
+        document = json.loads(body)
+    except ValueError:
+        check(False, f"{what}: JSON body", body[:200])
+        return {}
+    check(document.get("code") == expected_code, f"{what}: code {expected_code}",
+          document.get("code"))
+    check(document.get("status") == expected_status, f"{what}: document status",
+          document.get("status"))
+    for member in ("type", "title", "detail"):
+        check(member in document, f"{what}: problem member {member}")
+    return document
+
+
+def offline_render(halfway, scene_text, directory, name):
+    path = os.path.join(directory, name + ".json")
+    output = os.path.join(directory, name + ".png")
+    with open(path, "w") as file:
+        file.write(scene_text)
+    subprocess.run([halfway, "render", path, "-o", output], check=True, timeout=120)
+    with open(output, "rb") as file:
+        return file.read()
+
+
+def scene_with(width, height, samples=1, light_red=1.0):
+    return json.dumps({
+        "image": {"width": width, "height": height, "samples": samples},
+        "lights": [{"position": [1, 2, 3, 1], "ambient": [0.2, 0.2, 0.2, 1],
+                    "diffuse": [light_red, 0.5, 0.5, 1], "specular": [1, 1, 1, 1]}],
+        "materials": {"gold": {"ambient": [0.2, 0.2, 0.2, 1], "diffuse": [1, 0.8, 0, 1],
+                               "specular": [1, 1, 1, 1], "shininess": 100}},
+        "objects": [{"mesh": {"sphere": {"slices": 48, "stacks": 24}}, "material": "gold"}],
+    })
+
+
+def raw_exchange(daemon, data, read_until_close=True, timeout=30):
+    """Sends raw bytes and returns everything read until the server closes (or timeout)."""
+    with socket.create_connection((daemon.host, daemon.port), timeout=timeout) as sock:
+        sock.sendall(data)
+        chunks = []
+        try:
+            while True:
+                chunk = sock.recv(65536)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                if not read_until_close:
+                    break
+        except (socket.timeout, ConnectionResetError):
+            pass
+        return b"".join(chunks)
+
+
+def check_concurrent(daemon, halfway, scratch, count, what):
+    """Concurrent clients, each with its own scene, each gets its own image."""
+    scenes = [scene_with(96 + 16 * i, 80, 1, 0.2 + 0.15 * i) for i in range(count)]
+    expected_images = [offline_render(halfway, s, scratch, f"c{i}") for i, s in enumerate(scenes)]
+    results = [None] * len(scenes)
+
+    def client(i):
+        try:
+            results[i] = daemon.render(scenes[i])
+        except Exception as error:  # noqa: BLE001 - reported as a failure below
+            results[i] = (None, {}, str(error).encode())
+
+    threads = [threading.Thread(target=client, args=(i,)) for i in range(len(scenes))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(120)
+    for i, result in enumerate(results):
+        check(result is not None and result[0] == 200 and result[2] == expected_images[i],
+              f"{what}: concurrent client {i} gets its own image", result and result[0])
+
+
+def check_basics(daemon, halfway, default_scene, scratch):
+    # Health, readiness, info, schema.
+    status, headers, body = daemon.request("GET", "/healthz")
+    check(status == 200, "/healthz 200", status)
+    status, headers, body = daemon.request("GET", "/readyz")
+    check(status == 200, "/readyz 200", f"{status} {body[:200]}")
+    status, headers, body = daemon.request("GET", "/v1/info")
+    check(status == 200 and headers.get("content-type") == "application/json", "/v1/info 200 JSON")
+    info = json.loads(body)
+    for field in ("version", "gl_renderer", "gl_version", "device", "workers", "queue_capacity",
+                  "limits", "media_types"):
+        check(field in info, f"/v1/info has {field}")
+    check(info.get("workers") == 1, "/v1/info workers", info.get("workers"))
+    check(info.get("queue_capacity") == 64, "/v1/info queue_capacity", info.get("queue_capacity"))
+    check(info.get("limits", {}).get("max_width") == 8192, "/v1/info limits.max_width")
+    check(info.get("limits", {}).get("max_body_bytes") == 33554432, "/v1/info max_body_bytes")
+    check("image/png" in info.get("media_types", []), "/v1/info media_types has image/png")
+    check(bool(info.get("gl_renderer")), "/v1/info gl_renderer not empty")
+    status, headers, body = daemon.request("GET", "/v1/scene.schema.json")
+    check(status == 200, "/v1/scene.schema.json 200", status)
+    with open(os.path.join(ROOT, "protocol", "scene.schema.json"), "rb") as file:
+        check(body == file.read(), "/v1/scene.schema.json is protocol/scene.schema.json")
+    status, headers, body = daemon.request("HEAD", "/v1/info")
+    check(status == 200 and body == b"" and int(headers.get("content-length", "0")) > 0,
+          "HEAD /v1/info: headers, Content-Length, no body")
+
+    # The default scene, as the CLI renders it.
+    status, headers, image = daemon.render(default_scene, {"X-Request-Id": "check-daemon-1"})
+    check(status == 200, "POST /v1/render 200", f"{status} {image[:300]}")
+    check(headers.get("content-type") == "image/png", "render Content-Type image/png",
+          headers.get("content-type"))
+    check(image.startswith(PNG_SIGNATURE), "render body is a PNG")
+    check(headers.get("content-length") == str(len(image)), "render Content-Length")
+    check(headers.get("x-request-id") == "check-daemon-1", "X-Request-Id echoed",
+          headers.get("x-request-id"))
+    timing = headers.get("server-timing", "")
+    check(re.fullmatch(r"queue;dur=[0-9.]+, render;dur=[0-9.]+, encode;dur=[0-9.]+", timing)
+          is not None, "Server-Timing queue, render, encode", timing)
+    etag = headers.get("etag", "")
+    check(re.fullmatch(r'"sha256:[0-9a-f]{64};png;[^"]+"', etag) is not None, "strong ETag",
+          etag)
+    expected = offline_render(halfway, default_scene, scratch, "default")
+    check(image == expected, "daemon PNG == halfway render PNG of the default scene")
+
+    status, headers, body = daemon.request("GET", "/healthz")
+    check(re.fullmatch(r"[0-9a-f]{8}-\d+", headers.get("x-request-id", "")) is not None,
+          "X-Request-Id generated when absent", headers.get("x-request-id"))
+
+    # If-None-Match: 304 without a body; the same scene spelled differently has the same tag.
+    status, headers, body = daemon.render(default_scene, {"If-None-Match": etag})
+    check(status == 304 and body == b"", "If-None-Match -> 304", status)
+    check(headers.get("etag") == etag, "304 carries the ETag")
+    respelled = json.dumps(json.loads(default_scene), indent=4, sort_keys=True)
+    status, headers, body = daemon.render(respelled, {"If-None-Match": f'"other", W/{etag}'})
+    check(status == 304, "If-None-Match list with W/ and a respelled scene -> 304", status)
+    status, headers, body = daemon.render(default_scene, {"If-None-Match": '"other"'})
+    check(status == 200, "If-None-Match another tag -> 200", status)
+
+    # Accept negotiation.
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/tiff"})
+    check(status == 200 and headers.get("content-type") == "image/tiff", "Accept image/tiff",
+          f"{status} {headers.get('content-type')}")
+    check(headers.get("etag", "").endswith(';tiff;' + etag.split(';')[2]), "tiff ETag differs")
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/x-exr"})
+    check(status == 200 and headers.get("content-type") == "image/x-exr", "Accept image/x-exr")
+    check(body[:4] == b"\x76\x2f\x31\x01", "EXR magic number")
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/webp, */*;q=0.1"})
+    check(status == 200 and headers.get("content-type") == "image/png", "*/* fallback is PNG")
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/webp"})
+    problem(status, headers, body, 406, "not_acceptable", "Accept image/webp")
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/png;q=0"})
+    problem(status, headers, body, 406, "not_acceptable", "Accept image/png;q=0")
+
+    # Invalid scenes: 400 with code and pointer, and the daemon goes on.
+    bad = '{"objects": [{"mesh": {"sphere": {"radius": -2}}}]}'
+    document = problem(*daemon.render(bad), 400, "invalid_value", "invalid radius")
+    check(document.get("pointer") == "/objects/0/mesh/sphere/radius", "invalid radius pointer",
+          document.get("pointer"))
+    document = problem(*daemon.render('{"objects": [], "colour": 1}'), 400, "unknown_field",
+                       "unknown field")
+    check(document.get("pointer") == "/colour", "unknown field pointer", document.get("pointer"))
+    problem(*daemon.render('{"objects": ['), 400, "invalid_json", "truncated JSON")
+    problem(*daemon.render(scene_with(9000, 16)), 413, "too_large", "width over max_width")
+
+    # Wrong content type, wrong method, unknown path.
+    status, headers, body = daemon.request("POST", "/v1/render", default_scene.encode(),
+                                           {"Content-Type": "text/plain"})
+    problem(status, headers, body, 415, "unsupported_media_type", "text/plain body")
+    status, headers, body = daemon.request("POST", "/v1/render", default_scene.encode())
+    problem(status, headers, body, 415, "unsupported_media_type", "no Content-Type")
+    status, headers, body = daemon.request("GET", "/v1/render")
+    problem(status, headers, body, 405, "method_not_allowed", "GET /v1/render")
+    check(headers.get("allow") == "POST", "405 Allow: POST", headers.get("allow"))
+    status, headers, body = daemon.request("DELETE", "/healthz")
+    problem(status, headers, body, 405, "method_not_allowed", "DELETE /healthz")
+    check(headers.get("allow") == "GET, HEAD", "405 Allow: GET, HEAD", headers.get("allow"))
+    status, headers, body = daemon.request("GET", "/no/such/thing")
+    problem(status, headers, body, 404, "not_found", "unknown path")
+
+    # Keep-alive: two requests, one connection.
+    connection = daemon.connection()
+    connection.request("GET", "/healthz")
+    first = connection.getresponse()
+    first.read()
+    first_socket = connection.sock
+    connection.request("POST", "/v1/render", default_scene.encode(),
+                       {"Content-Type": "application/json"})
+    second = connection.getresponse()
+    second_body = second.read()
+    check(first.status == 200 and second.status == 200 and second_body == expected,
+          "keep-alive: both answered", f"{first.status} {second.status}")
+    check(first_socket is not None and connection.sock is first_socket,
+          "keep-alive: the same connection served both")
+    connection.close()
+
+    # Expect: 100-continue is answered before the body is sent.
+    body = default_scene.encode()
+    with socket.create_connection((daemon.host, daemon.port), timeout=30) as sock:
+        sock.sendall(b"POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                     b"Expect: 100-continue\r\nConnection: close\r\n"
+                     b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n")
+        interim = sock.recv(4096)
+        check(interim.startswith(b"HTTP/1.1 100 Continue\r\n"), "Expect: 100-continue -> 100",
+              interim[:60])
+        sock.sendall(body)
+        answer = b""
+        while True:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            answer += chunk
+        check(answer.startswith(b"HTTP/1.1 200 OK\r\n") and answer.endswith(expected),
+              "after 100 Continue the image comes", answer[:40])
+
+    # Oversize headers: 431 as a problem document.
+    answer = raw_exchange(daemon, b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 20000 +
+                          b"\r\n\r\n")
+    check(answer.startswith(b"HTTP/1.1 431 "), "oversize headers -> 431", answer[:40])
+    check(b'"code":"too_large"' in answer, "431 problem document code too_large")
+
+    check_concurrent(daemon, halfway, scratch, 6, "1 worker")
+
+    # Start-up failures end promptly with their exit status, and --help works.
+    taken = subprocess.run([daemon.process.args[0], "--port", str(daemon.port)],
+                           capture_output=True, timeout=60)
+    check(taken.returncode == 2 and taken.stdout == b"", "a port in use: exit 2, nothing on stdout",
+          taken.returncode)
+    usage = subprocess.run([daemon.process.args[0], "--help"], capture_output=True, timeout=30)
+    check(usage.returncode == 0 and b"--max-width" in usage.stdout, "--help lists the limits")
+    wrong = subprocess.run([daemon.process.args[0], "--no-such-flag=1"], capture_output=True,
+                           timeout=30)
+    check(wrong.returncode == 2, "an unknown flag: exit 2", wrong.returncode)
+
+    # Every request was logged with method, path, status, ms and id.
+    log = daemon.stderr()
+    check(re.search(r"^POST /v1/render 200 [0-9.]+ ms id=check-daemon-1$", log, re.M) is not None,
+          "request log line")
+
+
+def check_body_limit_and_workers(binary, halfway, default_scene, scratch):
+    # Two workers, each with its own context; a limit from the environment, another from a flag.
+    daemon = Daemon(binary, "--max-body-bytes=1000", "--workers", "2",
+                    env_extra={"HALFWAY_MAX_WIDTH": "1000", "HALFWAY_MAX_BODY_BYTES": "5"})
+    try:
+        info = json.loads(daemon.request("GET", "/v1/info")[2])
+        check(info.get("workers") == 2, "--workers 2 in /v1/info", info.get("workers"))
+        check(info["limits"]["max_width"] == 1000, "HALFWAY_MAX_WIDTH from the environment")
+        check(info["limits"]["max_body_bytes"] == 1000, "a flag wins over the environment")
+        check(daemon.request("GET", "/readyz")[0] == 200, "/readyz 200 with 2 workers")
+        problem(*daemon.render(scene_with(1001, 16)), 413, "too_large", "width over 1000")
+        check_concurrent(daemon, halfway, scratch, 4, "2 workers")
+        big = default_scene + " " * 5000
+        status, headers, body = daemon.render(big)
+        problem(status, headers, body, 413, "too_large", "body over --max-body-bytes")
+        # With Expect: 100-continue the 413 comes from the headers alone, no body sent.
+        answer = raw_exchange(daemon, b"POST /v1/render HTTP/1.1\r\nHost: x\r\n"
+                              b"Content-Type: application/json\r\nExpect: 100-continue\r\n"
+                              b"Content-Length: 100000000\r\n\r\n")
+        check(answer.startswith(b"HTTP/1.1 413 "), "oversize Content-Length -> 413 at once",
+              answer[:40])
+        check(b"Connection: close" in answer, "413 before the body closes the connection")
+        # A chunked body has no Content-Length: the 413 comes once it grows past the limit.
+        chunk = b"{" + b" " * 1500 + b"}"
+        answer = raw_exchange(daemon, b"POST /v1/render HTTP/1.1\r\nHost: x\r\n"
+                              b"Content-Type: application/json\r\n"
+                              b"Transfer-Encoding: chunked\r\n\r\n" +
+                              f"{len(chunk):x}\r\n".encode() + chunk + b"\r\n0\r\n\r\n")
+        check(answer.startswith(b"HTTP/1.1 413 ") and b'"code":"too_large"' in answer,
+              "chunked body over --max-body-bytes -> 413", answer[:40])
+        status, headers, body = daemon.render(default_scene)
+        check(status == 200, "small body still renders under --max-body-bytes=1000", status)
+    finally:
+        check(daemon.stop() == 0, "daemon with 2 workers exits 0 on SIGTERM")
+
+
+def check_queue_full_and_drain(binary):
+    daemon = Daemon(binary, "--queue-capacity=1", "--workers=1")
+    try:
+        slow = scene_with(2048, 2048, 4)
+        results = []
+        lock = threading.Lock()
+
+        def client():
+            try:
+                result = daemon.render(slow)
+            except Exception as error:  # noqa: BLE001 - reported as a failure below
+                result = (None, {}, str(error).encode())
+            with lock:
+                results.append(result)
+
+        threads = [threading.Thread(target=client) for _ in range(5)]
+        for thread in threads:
+            thread.start()
+        # One job running and one waiting fill a queue of 1: readiness must say so meanwhile.
+        not_ready = False
+        deadline = time.monotonic() + 2
+        while time.monotonic() < deadline and not not_ready:
+            not_ready = daemon.request("GET", "/readyz")[0] == 503
+            time.sleep(0.02)
+        check(not_ready, "/readyz 503 while the queue is full")
+        for thread in threads:
+            thread.join(120)
+        statuses = sorted(r[0] for r in results)
+        check(statuses.count(200) >= 1, "queue of 1: some slow renders succeed", statuses)
+        rejected = [r for r in results if r[0] == 503]
+        check(len(rejected) >= 1, "queue of 1: at least one 503", statuses)
+        for status, headers, body in rejected[:1]:
+            problem(status, headers, body, 503, "queue_full", "queue_full")
+            check(headers.get("retry-after", "").isdigit(), "503 carries Retry-After",
+                  headers.get("retry-after"))
+        check(all(s in (200, 503) for s in statuses), "queue of 1: only 200 and 503", statuses)
+
+        # SIGTERM with a job in flight: its client still gets the image, then exit 0.
+        # A heavier scene (2 M triangles, about 2 s on llvmpipe) so that the signal surely
+        # comes while it renders.
+        heavy = json.loads(slow)
+        heavy["objects"][0]["mesh"]["sphere"] = {"slices": 1024, "stacks": 1000}
+        heavy = json.dumps(heavy)
+        outcome = {}
+
+        def in_flight():
+            try:
+                outcome["result"] = daemon.render(heavy)
+            except Exception as error:  # noqa: BLE001 - reported as a failure below
+                outcome["result"] = (None, {}, str(error).encode())
+
+        thread = threading.Thread(target=in_flight)
+        thread.start()
+        # Signal once the job is on the worker (the /readyz report counts busy workers).
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            status, headers, body = daemon.request("GET", "/readyz")
+            if status == 200 and json.loads(body)["report"]["busy_workers"] == 1:
+                break
+            time.sleep(0.02)
+        time.sleep(0.1)
+        daemon.process.send_signal(signal.SIGTERM)
+        thread.join(120)
+        status, headers, body = outcome.get("result", (None, {}, b""))
+        check(status == 200 and body.startswith(PNG_SIGNATURE),
+              "SIGTERM: the job in flight is answered with its image", status)
+        check(headers.get("connection", "").lower() == "close",
+              "SIGTERM: the answer says Connection: close", headers)
+        check(daemon.process.wait(60) == 0, "SIGTERM: exit status 0", daemon.process.returncode)
+        log = daemon.stderr()
+        drain_at = log.find("draining")
+        check(0 <= drain_at < log.rfind("POST /v1/render 200"),
+              "SIGTERM: the signal came before the job was answered", log[-600:])
+    finally:
+        daemon.stop()
+
+
+def main():
+    if len(sys.argv) != 3:
+        print(__doc__)
+        return 2
+    binary, halfway = sys.argv[1], sys.argv[2]
+    with open(DEFAULT_SCENE_PATH) as file:
+        default_scene = file.read()
+    started = time.monotonic()
+    with tempfile.TemporaryDirectory() as scratch:
+        daemon = Daemon(binary, "--workers=1")
+        try:
+            check_basics(daemon, halfway, default_scene, scratch)
+        finally:
+            check(daemon.stop() == 0, "daemon exits 0 on SIGTERM")
+            if failed:
+                print("--- halfwayd stderr ---\n" + daemon.stderr()[-4000:])
+        check_body_limit_and_workers(binary, halfway, default_scene, scratch)
+    check_queue_full_and_drain(binary)
+    print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
