@@ -70,7 +70,8 @@ serve)
     port=${HALFWAY_PORT:-8080}
     log "starting halfwayd; render the default scene with:"
     log "  curl --data-binary @protocol/default_scene.json -H 'Content-Type: application/json' -o out.png http://127.0.0.1:$port/v1/render"
-    exec ./build/server/halfwayd --port "$port"
+    log "the web page: http://127.0.0.1:$port/"
+    exec ./build/server/halfwayd --port "$port" --static clients/web
     ;;
 test)
     install_missing

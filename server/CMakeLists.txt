@@ -10,9 +10,11 @@ add_library(halfway_server
     src/http_problem.cpp
     src/job_queue.cpp
     src/listener.cpp
+    src/metrics.cpp
     src/server.cpp
     src/server_config.cpp
     src/session.cpp
+    src/static_files.cpp
     src/worker_pool.cpp
 )
 add_library(halfway::server ALIAS halfway_server)

@@ -8,9 +8,11 @@
 #include <charconv>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -79,6 +81,18 @@ std::vector<option> make_options() {
                            c.egl_device = std::string(v);
                            return std::string();
                        }});
+    options.push_back({"static", "a folder whose files are served for GET / (index.html) and /PATH",
+                       "none", [](server::server_config& c, std::string_view v) {
+                           // Canonical once, here: every request's resolved path is compared with
+                           // it.
+                           std::error_code ec;
+                           auto folder = std::filesystem::canonical(std::filesystem::path(v), ec);
+                           if (ec || !std::filesystem::is_directory(folder, ec)) {
+                               return "'" + std::string(v) + "' is not a folder";
+                           }
+                           c.static_dir = folder.string();
+                           return std::string();
+                       }});
     options.push_back({"max-header-bytes", "request header bytes (431 past it)",
                        std::to_string(defaults.max_header_bytes),
                        [](server::server_config& c, std::string_view v) {
@@ -119,7 +133,7 @@ std::vector<option> make_options() {
 }
 
 void print_usage(std::ostream& out, const std::vector<option>& options) {
-    out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--LIMIT=N]...\n"
+    out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--static DIR] [--LIMIT=N]...\n"
            "\n"
            "Serves the halfway render API over HTTP/1.1 (docs/daemon.md). Prints\n"
            "'listening on http://ADDR:PORT' as the first line on stdout once accepting.\n"

@@ -4,6 +4,7 @@
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http_negotiation.hpp>
 #include <halfway/server/session.hpp>
+#include <halfway/server/static_files.hpp>
 
 #include <boost/beast/core/string.hpp>
 
@@ -16,8 +17,12 @@ namespace halfway::server {
 namespace {
 
 constexpr std::string_view render_path = "/v1/render";
-constexpr std::array<std::string_view, 4> get_paths{"/healthz", "/readyz", "/v1/info",
-                                                    "/v1/scene.schema.json"};
+constexpr std::array<std::string_view, 6> get_paths{
+    "/healthz", "/readyz", "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
+    "/metrics"};
+// The /metrics route label of every file answer of --static: one label for the whole folder,
+// so the label set stays bounded whatever paths clients ask for.
+constexpr std::string_view static_route = "static";
 // How long a closing connection keeps reading (and dropping) what the client still sends.
 constexpr std::chrono::seconds close_drain_time{1};
 
@@ -88,6 +93,7 @@ void session::on_read_header(beast::error_code ec, std::size_t /*bytes*/) {
     request_id_ = state_->next_request_id();
     method_ = "-";
     path_ = "-";
+    route_ = "other";
     version_ = 11;
     keep_alive_ = false;
     if (ec == http::error::header_limit) {
@@ -171,6 +177,7 @@ void session::handle_request() {
     const auto& request = parser_->get();
     const auto method = request.method();
     if (path_ == render_path) {
+        route_ = path_;
         if (method != http::verb::post) {
             auto answer = problem_response(protocol::error_code::method_not_allowed,
                                            method_ + " is not allowed on " + path_, version_);
@@ -182,6 +189,7 @@ void session::handle_request() {
         return;
     }
     if (std::find(get_paths.begin(), get_paths.end(), path_) != get_paths.end()) {
+        route_ = path_;
         if (method != http::verb::get && method != http::verb::head) {
             auto answer = problem_response(protocol::error_code::method_not_allowed,
                                            method_ + " is not allowed on " + path_, version_);
@@ -190,6 +198,11 @@ void session::handle_request() {
             return;
         }
         answer_get(path_, request);
+        return;
+    }
+    if (!state_->config.static_dir.empty() &&
+        (method == http::verb::get || method == http::verb::head)) {
+        answer_static(request);
         return;
     }
     send(problem_response(protocol::error_code::not_found, "no resource at " + path_, version_));
@@ -245,6 +258,7 @@ void session::handle_render(const http::request<http::string_body>& request) {
     case job_queue::push_result::full:
     case job_queue::push_result::closed: {
         in_flight_.reset();
+        state_->metrics.count_rejected();
         const bool closed = state_->draining.load();
         auto answer = problem_response(protocol::error_code::queue_full,
                                        closed ? std::string("the daemon is shutting down")
@@ -261,6 +275,7 @@ void session::handle_render(const http::request<http::string_body>& request) {
 
 void session::on_render_done(job_outcome outcome, const std::string& etag,
                              renderer::image_format format) {
+    state_->metrics.count_finished(outcome);
     if (outcome.error) {
         send(problem_response(*outcome.error, outcome.detail, version_));
         return;
@@ -310,12 +325,47 @@ void session::answer_get(std::string_view path, const http::request<http::string
                                 {"limits", protocol::to_json(state_->config.limits)},
                                 {"media_types", media_types_json()}},
                                version_);
+    } else if (path == "/metrics") {
+        answer = response{http::status::ok, version_};
+        answer.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
+        answer.body() = state_->metrics.exposition({.queue_depth = state_->queue.depth(),
+                                                    .busy_workers = state_->workers.busy_count(),
+                                                    .result_store_bytes = 0});
+        answer.prepare_payload();
+    } else if (path == "/v1/default-scene.json") {
+        answer = response{http::status::ok, version_};
+        answer.set(http::field::content_type, "application/json");
+        answer.body() = std::string(protocol::default_scene_json());
+        answer.prepare_payload();
     } else {
         answer = response{http::status::ok, version_};
         answer.set(http::field::content_type, "application/schema+json");
         answer.body() = std::string(protocol::scene_schema_json());
         answer.prepare_payload();
     }
+    send_get_answer(std::move(answer), request);
+}
+
+void session::answer_static(const http::request<http::string_body>& request) {
+    auto file = load_static_file(state_->config.static_dir, path_);
+    if (!file) {
+        // Also for a refused path (traversal, a symlink out of the folder): 404 says nothing
+        // about what exists outside.
+        send(
+            problem_response(protocol::error_code::not_found, "no resource at " + path_, version_));
+        return;
+    }
+    route_ = static_route;
+    response answer{http::status::ok, version_};
+    answer.set(http::field::content_type, file->content_type);
+    answer.set("X-Content-Type-Options", "nosniff");
+    answer.set(http::field::cache_control, "no-cache");
+    answer.body() = std::move(file->body);
+    answer.prepare_payload();
+    send_get_answer(std::move(answer), request);
+}
+
+void session::send_get_answer(response answer, const http::request<http::string_body>& request) {
     if (request.method() == http::verb::head) {
         // The headers of the GET answer, Content-Length included, without its body.
         const auto length = answer.body().size();
@@ -340,6 +390,12 @@ void session::send(response answer, bool close) {
     const std::string line = method_ + " " + path_ + " " + std::to_string(response_.result_int()) +
                              " " + format_ms(ms) + " ms id=" + request_id_ + "\n";
     std::cerr << line << std::flush;
+    // Counted here, once per answer, before it is written: a client that has read an answer
+    // finds it in the next scrape. Every 404 is "other", whatever the path.
+    state_->metrics.count_request(response_.result() == http::status::not_found
+                                      ? std::string_view("other")
+                                      : std::string_view(route_),
+                                  response_.result_int(), ms);
 
     stream_.expires_after(state_->config.write_timeout);
     http::async_write(stream_, response_,

@@ -107,9 +107,17 @@ void worker_pool::run(unsigned index) {
         } else {
             std::optional<renderer::image> picture;
             try {
+                // The renderer looks up one program per render that has objects, compiling it
+                // on a miss, so a grown cache means a miss (for /metrics; the cache is this
+                // thread's own, so no other thread can change the count meanwhile).
+                const std::size_t programs_before = scene_renderer->cached_program_count();
                 auto rendered = scene_renderer->render(
                     job->scene, {.float_samples = renderer::wants_float_samples(job->format)});
                 outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
+                const bool compiled = scene_renderer->cached_program_count() > programs_before;
+                if (!job->scene.objects.empty() && (compiled || rendered.picture)) {
+                    outcome.program_cache_hit = !compiled;
+                }
                 if (rendered.picture) {
                     picture = std::move(rendered.picture);
                 } else {

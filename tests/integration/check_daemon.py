@@ -8,8 +8,10 @@ Starts build/server/halfwayd --port 0 (several times, with different limits), re
 (docs/daemon.md): /healthz, /readyz, /v1/info, /v1/scene.schema.json, POST /v1/render with
 Accept negotiation, ETag and If-None-Match, Server-Timing, the problem documents of 400, 404,
 405, 406, 413, 415 and 431, Expect: 100-continue, keep-alive, queue_full with Retry-After,
-SIGTERM with a job in flight, and concurrent clients each getting the bytes `halfway render`
-writes for the same scene. Standard library only.
+SIGTERM with a job in flight, concurrent clients each getting the bytes `halfway render`
+writes for the same scene, /metrics (parsed line by line, counters moved by exactly what the
+test did, histograms cumulative), /v1/default-scene.json, and --static (the web front-end,
+path traversal and symlinks refused). Standard library only.
 """
 
 import http.client
@@ -178,6 +180,109 @@ def check_concurrent(daemon, halfway, scratch, count, what):
               f"{what}: concurrent client {i} gets its own image", result and result[0])
 
 
+METRIC_LINE = re.compile(r'([a-zA-Z_:][a-zA-Z0-9_:]*)(\{[a-zA-Z_]\w*="(?:[^"\\\n]|\\.)*"'
+                         r'(?:,[a-zA-Z_]\w*="(?:[^"\\\n]|\\.)*")*\})? (\S+)')
+
+
+def scrape(daemon, what):
+    """GET /metrics, parsed: {(name, ((label, value), ...)): float}; every line checked."""
+    status, headers, body = daemon.request("GET", "/metrics")
+    check(status == 200, f"{what}: /metrics 200", status)
+    check(headers.get("content-type") == "text/plain; version=0.0.4; charset=utf-8",
+          f"{what}: /metrics Content-Type", headers.get("content-type"))
+    samples = {}
+    typed = set()
+    bad = []
+    for line in body.decode().split("\n"):
+        if line.startswith("# TYPE "):
+            typed.add(line.split()[2])
+        if not line or line.startswith("#"):
+            continue
+        match = METRIC_LINE.fullmatch(line)
+        if not match:
+            bad.append(line)
+            continue
+        try:
+            value = float(match.group(3))
+        except ValueError:
+            bad.append(line)
+            continue
+        labels = tuple(sorted(re.findall(r'(\w+)="((?:[^"\\]|\\.)*)"', match.group(2) or "")))
+        samples[(match.group(1), labels)] = value
+        family = re.sub(r"_(bucket|sum|count)$", "", match.group(1))
+        if match.group(1) not in typed and family not in typed:
+            bad.append("no # TYPE before: " + line)
+    check(not bad, f"{what}: every /metrics line is name{{labels}} value", bad[:3])
+    return samples
+
+
+def metric(samples, name, **labels):
+    return samples.get((name, tuple(sorted(labels.items()))), 0.0)
+
+
+HISTOGRAMS = ("halfway_queue_wait_ms", "halfway_render_ms", "halfway_encode_ms",
+              "halfway_request_ms")
+
+
+def check_histograms(samples, what):
+    for name in HISTOGRAMS:
+        buckets = sorted(((float(dict(labels)["le"]), value)
+                          for (sample, labels), value in samples.items()
+                          if sample == name + "_bucket"), key=lambda item: item[0])
+        check(len(buckets) >= 5 and buckets[-1][0] == float("inf"),
+              f"{what}: {name} has buckets up to +Inf", buckets[-1:])
+        counts = [value for _, value in buckets]
+        check(counts == sorted(counts), f"{what}: {name} buckets are cumulative", counts)
+        check(bool(buckets) and buckets[-1][1] == metric(samples, name + "_count"),
+              f"{what}: {name} +Inf == _count")
+        check((name + "_sum", ()) in samples, f"{what}: {name}_sum")
+
+
+def check_metrics(daemon, default_scene):
+    """What a few requests do to /metrics: exactly those counts, and nothing per raw path."""
+    before = scrape(daemon, "metrics before")
+    renders = 3
+    for i in range(renders):
+        check(daemon.render(default_scene)[0] == 200, f"metrics: render {i} 200")
+    check(daemon.render('{"objects": [], "colour": 1}')[0] == 400, "metrics: invalid scene 400")
+    check(daemon.request("GET", "/no/such/metric/path")[0] == 404, "metrics: unknown path 404")
+    after = scrape(daemon, "metrics after")
+
+    def moved(name, **labels):
+        return metric(after, name, **labels) - metric(before, name, **labels)
+
+    requests = "halfway_http_requests_total"
+    check(moved(requests, route="/v1/render", code="200") == renders, "metrics: render 200 count",
+          moved(requests, route="/v1/render", code="200"))
+    check(moved(requests, route="/v1/render", code="400") == 1, "metrics: render 400 count")
+    check(moved(requests, route="other", code="404") == 1, "metrics: 404 counted as other")
+    check(moved(requests, route="/metrics", code="200") == 1, "metrics: the first scrape counted")
+    check(not any("/no/such" in value for (_, labels) in after for _, value in labels),
+          "metrics: no raw path among the labels")
+    check(moved("halfway_jobs_total", status="done") == renders, "metrics: jobs done",
+          moved("halfway_jobs_total", status="done"))
+    check(moved("halfway_jobs_total", status="failed") == 0, "metrics: no job failed")
+    check(moved("halfway_jobs_total", status="rejected") == 0, "metrics: no job rejected")
+    for name in ("halfway_queue_wait_ms", "halfway_render_ms", "halfway_encode_ms"):
+        check(moved(name + "_count") == renders, f"metrics: {name}_count moved by {renders}",
+              moved(name + "_count"))
+    check(moved("halfway_render_ms_sum") > 0, "metrics: render time adds up")
+    # The renders, the invalid scene, the 404 and the first scrape.
+    check(moved("halfway_request_ms_count") == renders + 3, "metrics: request_ms_count",
+          moved("halfway_request_ms_count"))
+    check(moved("halfway_cache_hits_total", cache="program") +
+          moved("halfway_cache_misses_total", cache="program") == renders,
+          "metrics: one program cache lookup per render")
+    check(moved("halfway_cache_hits_total", cache="program") == renders,
+          "metrics: the default scene's program was cached already")
+    check_histograms(after, "metrics")
+    for gauge in ("halfway_queue_depth", "halfway_busy_workers", "halfway_result_store_bytes"):
+        check((gauge, ()) in after and after[(gauge, ())] == 0, f"metrics: gauge {gauge} is 0")
+    status, headers, body = daemon.request("POST", "/metrics", b"")
+    problem(status, headers, body, 405, "method_not_allowed", "POST /metrics")
+    check(headers.get("allow") == "GET, HEAD", "/metrics 405 Allow: GET, HEAD")
+
+
 def check_basics(daemon, halfway, default_scene, scratch):
     # Health, readiness, info, schema.
     status, headers, body = daemon.request("GET", "/healthz")
@@ -319,6 +424,14 @@ def check_basics(daemon, halfway, default_scene, scratch):
     check(b'"code":"too_large"' in answer, "431 problem document code too_large")
 
     check_concurrent(daemon, halfway, scratch, 6, "1 worker")
+    check_metrics(daemon, default_scene)
+
+    # The embedded default scene; no static folder, so "/" is 404.
+    status, headers, body = daemon.request("GET", "/v1/default-scene.json")
+    check(status == 200 and headers.get("content-type") == "application/json",
+          "/v1/default-scene.json 200 JSON", status)
+    check(body.decode() == default_scene, "/v1/default-scene.json is protocol/default_scene.json")
+    problem(*daemon.request("GET", "/"), 404, "not_found", "GET / without --static")
 
     # Start-up failures end promptly with their exit status, and --help works.
     taken = subprocess.run([daemon.process.args[0], "--port", str(daemon.port)],
@@ -409,6 +522,13 @@ def check_queue_full_and_drain(binary):
             check(headers.get("retry-after", "").isdigit(), "503 carries Retry-After",
                   headers.get("retry-after"))
         check(all(s in (200, 503) for s in statuses), "queue of 1: only 200 and 503", statuses)
+        samples = scrape(daemon, "queue of 1")
+        check(metric(samples, "halfway_jobs_total", status="rejected") == len(rejected),
+              "metrics: every 503 queue_full is a rejected job",
+              metric(samples, "halfway_jobs_total", status="rejected"))
+        check(metric(samples, "halfway_jobs_total", status="done") == statuses.count(200),
+              "metrics: every 200 is a done job")
+        check_histograms(samples, "queue of 1")
 
         # SIGTERM with a job in flight: its client still gets the image, then exit 0.
         # A heavier scene (2 M triangles, about 2 s on llvmpipe) so that the signal surely
@@ -450,6 +570,59 @@ def check_queue_full_and_drain(binary):
         daemon.stop()
 
 
+def check_static(binary, default_scene, scratch):
+    web = os.path.join(ROOT, "clients", "web")
+    with open(os.path.join(web, "index.html"), "rb") as file:
+        index = file.read()
+    with open(os.path.join(ROOT, "CMakeLists.txt"), "rb") as file:
+        secret = file.read()
+    daemon = Daemon(binary, "--static", web, "--workers=1")
+    try:
+        status, headers, body = daemon.request("GET", "/")
+        check(status == 200 and headers.get("content-type") == "text/html; charset=utf-8",
+              "--static: GET / 200 text/html", f"{status} {headers.get('content-type')}")
+        check(b"halfway" in body and body == index, "--static: / is clients/web/index.html")
+        check(daemon.request("GET", "/index.html")[2] == index, "--static: /index.html")
+        status, headers, body = daemon.request("HEAD", "/")
+        check(status == 200 and body == b"" and headers.get("content-length") == str(len(index)),
+              "--static: HEAD /")
+        for path in ("/../CMakeLists.txt", "/%2e%2e/CMakeLists.txt", "/..%2fCMakeLists.txt",
+                     "//etc/passwd", "/%2E%2E/%2E%2E/etc/passwd", "/.%2e/CMakeLists.txt",
+                     "/..\\CMakeLists.txt", "/%5c..%5cCMakeLists.txt", "/index.html%00",
+                     "/%00", "/./index.html", "/%2fetc%2fpasswd", "/%zz", "/nope.html"):
+            status, headers, body = daemon.request("GET", path)
+            check(status in (400, 404) and secret not in body and b"root:" not in body,
+                  f"--static: {path} refused", f"{status} {body[:80]}")
+        status, headers, body = daemon.request("GET", "/v1/default-scene.json")
+        check(status == 200 and json.loads(body) == json.loads(default_scene),
+              "--static: /v1/default-scene.json parses and is the embedded scene")
+        check(daemon.request("GET", "/healthz")[0] == 200, "--static: the API is still there")
+    finally:
+        check(daemon.stop() == 0, "daemon with --static exits 0 on SIGTERM")
+
+    # Symlinks: one inside the folder is served, one that leaves it is not.
+    folder = os.path.join(scratch, "web")
+    os.mkdir(folder)
+    with open(os.path.join(folder, "inside.json"), "w") as file:
+        file.write("{}")
+    os.symlink("inside.json", os.path.join(folder, "link-in.json"))
+    os.symlink(os.path.join(ROOT, "CMakeLists.txt"), os.path.join(folder, "link-out.txt"))
+    os.symlink(ROOT, os.path.join(folder, "up"))
+    daemon = Daemon(binary, "--static=" + folder, "--workers=1")
+    try:
+        status, headers, body = daemon.request("GET", "/link-in.json")
+        check(status == 200 and body == b"{}" and headers.get("content-type") == "application/json",
+              "--static: a symlink inside the folder is served", status)
+        for path in ("/link-out.txt", "/up/CMakeLists.txt", "/"):
+            status, headers, body = daemon.request("GET", path)
+            check(status == 404 and secret not in body, f"--static: {path} is 404", status)
+    finally:
+        daemon.stop()
+    missing = subprocess.run([binary, "--static", os.path.join(scratch, "none")],
+                             capture_output=True, timeout=30)
+    check(missing.returncode == 2, "--static with no such folder: exit 2", missing.returncode)
+
+
 def main():
     if len(sys.argv) != 3:
         print(__doc__)
@@ -467,6 +640,7 @@ def main():
             if failed:
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-4000:])
         check_body_limit_and_workers(binary, halfway, default_scene, scratch)
+        check_static(binary, default_scene, scratch)
     check_queue_full_and_drain(binary)
     print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if failed else 0

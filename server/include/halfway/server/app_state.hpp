@@ -1,6 +1,7 @@
 #pragma once
 
 #include <halfway/server/job_queue.hpp>
+#include <halfway/server/metrics.hpp>
 #include <halfway/server/server_config.hpp>
 #include <halfway/server/worker_pool.hpp>
 
@@ -17,8 +18,9 @@ namespace halfway::server {
 // What every session shares: configuration, the queue, the workers and the shutdown state.
 // Sessions hold it by shared_ptr, so it outlives the last of them.
 //
-// Threading: config is read-only after construction; queue and workers are thread-safe; the
-// atomics are written by the I/O thread and read anywhere.
+// Threading: config is read-only after construction; queue, workers and metrics are
+// thread-safe;
+// the atomics are written by the I/O thread and read anywhere.
 class app_state {
 public:
     explicit app_state(server_config configuration);
@@ -29,6 +31,8 @@ public:
     const server_config config;
     job_queue queue;
     worker_pool workers;
+    // /metrics; thread-safe (metrics.hpp).
+    metrics_registry metrics;
 
     // Set on the first SIGTERM / SIGINT: /readyz answers 503, answers carry Connection: close.
     std::atomic<bool> draining{false};

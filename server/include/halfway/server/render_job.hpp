@@ -21,6 +21,9 @@ struct job_outcome {
     double queue_ms = 0;
     double render_ms = 0; // render and read-back
     double encode_ms = 0;
+    // Whether the render found its shader program compiled (true) or compiled it (false);
+    // empty when no program was looked up (no objects, or the render failed before).
+    std::optional<bool> program_cache_hit;
 };
 
 // One validated scene waiting for a worker. Validation happened on the I/O thread before the

@@ -22,6 +22,10 @@ struct server_config {
     std::chrono::milliseconds body_timeout{30'000};   // reading the body once headers are in
     std::chrono::milliseconds write_timeout{30'000};  // writing one response
     std::chrono::milliseconds drain_timeout{30'000};  // SIGTERM: queued and running jobs
+
+    // --static: the web front-end's folder, canonical (every symlink resolved); empty: none,
+    // and "/" is 404.
+    std::string static_dir;
 };
 
 // The number of render workers when --workers is not given, from the core count. On Mesa

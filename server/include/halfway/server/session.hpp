@@ -41,6 +41,10 @@ private:
     void on_render_done(job_outcome outcome, const std::string& etag,
                         renderer::image_format format);
     void answer_get(std::string_view path, const http::request<http::string_body>& request);
+    // A file of --static, or 404.
+    void answer_static(const http::request<http::string_body>& request);
+    // send(), with the body dropped (Content-Length kept) when the request was HEAD.
+    void send_get_answer(response answer, const http::request<http::string_body>& request);
 
     // Sends response_ after adding the headers every answer carries. `close`: the connection
     // ends after it (the body was not read, or the protocol state is unknown).
@@ -66,6 +70,8 @@ private:
     std::string request_id_;
     std::string method_;
     std::string path_;
+    // The /metrics route label: a route template, "static" or "other"; never the raw path.
+    std::string route_ = "other";
     bool keep_alive_ = true;
     unsigned version_ = 11;
     std::chrono::steady_clock::time_point started_;

@@ -1,0 +1,76 @@
+#pragma once
+
+// The counters, histograms and gauges of GET /metrics (protocol.md section 7), written in the
+// Prometheus text exposition format 0.0.4.
+
+#include <halfway/server/render_job.hpp>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <utility>
+
+namespace halfway::server {
+
+// What the scrape reads from elsewhere at the moment it is made (not stored here).
+struct metrics_gauges {
+    std::size_t queue_depth = 0;
+    unsigned busy_workers = 0;
+    std::uint64_t result_store_bytes = 0; // 0: there is no result store yet
+};
+
+// Threading: requests and rejected jobs are counted on the I/O thread, finished jobs on the
+// session strands (also the I/O thread today), and a scrape can come at any time. One mutex
+// guards everything: an update is a few additions under a lock that is never contended for
+// long (a handful of updates per request, against renders of milliseconds), and, unlike
+// independent atomics, it gives every scrape a consistent snapshot: a histogram's +Inf bucket
+// always equals its _count, and jobs_total{done} always equals render_ms's _count.
+class metrics_registry {
+public:
+    enum class job_status { done, failed, rejected };
+
+    // Bucket upper bounds in milliseconds, shared by the four histograms: from sub-ms answers
+    // (/healthz, cached 304s) to multi-second renders of large MSAA scenes.
+    static constexpr std::array<double, 14> bucket_bounds_ms{
+        0.5, 1, 2.5, 5, 10, 25, 50, 100, 250, 500, 1000, 2500, 5000, 10000};
+
+    // One answered request. `route` is a route template ("/v1/render") or "other"; callers
+    // never pass a raw path, so unknown paths cannot grow the label set.
+    void count_request(std::string_view route, unsigned code, double ms);
+    // A job the queue refused (queue_full or shutting down).
+    void count_rejected();
+    // A job a worker took and finished: its status, timings and program cache use.
+    void count_finished(const job_outcome& outcome);
+
+    // The whole exposition, for the gauges given.
+    std::string exposition(const metrics_gauges& gauges) const;
+
+private:
+    struct histogram {
+        // Per bucket (not cumulative); the last one is +Inf.
+        std::array<std::uint64_t, bucket_bounds_ms.size() + 1> counts{};
+        double sum = 0;
+        std::uint64_t count = 0;
+        void observe(double value);
+    };
+    static void write_histogram(std::string& out, std::string_view name, std::string_view help,
+                                const histogram& values);
+
+    mutable std::mutex mutex_; // guards every member below
+    std::map<std::pair<std::string, unsigned>, std::uint64_t> requests_;
+    std::uint64_t jobs_done_ = 0;
+    std::uint64_t jobs_failed_ = 0;
+    std::uint64_t jobs_rejected_ = 0;
+    std::uint64_t program_cache_hits_ = 0;
+    std::uint64_t program_cache_misses_ = 0;
+    histogram queue_wait_;
+    histogram render_;
+    histogram encode_;
+    histogram request_;
+};
+
+} // namespace halfway::server

@@ -1,0 +1,148 @@
+#include <halfway/server/metrics.hpp>
+
+#include <charconv>
+
+namespace halfway::server {
+
+namespace {
+
+// The shortest text that reads back as the same double ("2.5", "10000"), which Prometheus
+// parses as a float.
+std::string number_text(double value) {
+    std::array<char, 64> text{};
+    const auto result = std::to_chars(text.data(), text.data() + text.size(), value);
+    return std::string(text.data(), result.ptr);
+}
+
+void write_header(std::string& out, std::string_view name, std::string_view type,
+                  std::string_view help) {
+    out.append("# HELP ").append(name).append(" ").append(help).append("\n");
+    out.append("# TYPE ").append(name).append(" ").append(type).append("\n");
+}
+
+void write_sample(std::string& out, std::string_view name, std::string_view labels,
+                  std::string_view value) {
+    out.append(name);
+    if (!labels.empty()) {
+        out.append("{").append(labels).append("}");
+    }
+    out.append(" ").append(value).append("\n");
+}
+
+// A label value in the exposition format: backslash, double quote and newline escaped.
+std::string escape_label(std::string_view value) {
+    std::string escaped;
+    for (const char c : value) {
+        if (c == '\\' || c == '"') {
+            escaped += '\\';
+            escaped += c;
+        } else if (c == '\n') {
+            escaped += "\\n";
+        } else {
+            escaped += c;
+        }
+    }
+    return escaped;
+}
+
+} // namespace
+
+void metrics_registry::histogram::observe(double value) {
+    std::size_t bucket = 0;
+    while (bucket < bucket_bounds_ms.size() && value > bucket_bounds_ms[bucket]) {
+        ++bucket;
+    }
+    ++counts[bucket];
+    sum += value;
+    ++count;
+}
+
+void metrics_registry::count_request(std::string_view route, unsigned code, double ms) {
+    const std::lock_guard lock(mutex_);
+    ++requests_[{std::string(route), code}];
+    request_.observe(ms);
+}
+
+void metrics_registry::count_rejected() {
+    const std::lock_guard lock(mutex_);
+    ++jobs_rejected_;
+}
+
+void metrics_registry::count_finished(const job_outcome& outcome) {
+    const std::lock_guard lock(mutex_);
+    queue_wait_.observe(outcome.queue_ms);
+    if (outcome.error) {
+        ++jobs_failed_;
+    } else {
+        ++jobs_done_;
+        render_.observe(outcome.render_ms);
+        encode_.observe(outcome.encode_ms);
+    }
+    if (outcome.program_cache_hit) {
+        ++(*outcome.program_cache_hit ? program_cache_hits_ : program_cache_misses_);
+    }
+}
+
+void metrics_registry::write_histogram(std::string& out, std::string_view name,
+                                       std::string_view help, const histogram& values) {
+    write_header(out, name, "histogram", help);
+    const std::string bucket_name = std::string(name) + "_bucket";
+    std::uint64_t cumulative = 0;
+    for (std::size_t i = 0; i < values.counts.size(); ++i) {
+        cumulative += values.counts[i];
+        const std::string bound =
+            i < bucket_bounds_ms.size() ? number_text(bucket_bounds_ms[i]) : "+Inf";
+        write_sample(out, bucket_name, "le=\"" + bound + "\"", std::to_string(cumulative));
+    }
+    write_sample(out, std::string(name) + "_sum", "", number_text(values.sum));
+    write_sample(out, std::string(name) + "_count", "", std::to_string(values.count));
+}
+
+std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
+    std::string out;
+    const std::lock_guard lock(mutex_);
+
+    write_header(out, "halfway_http_requests_total", "counter",
+                 "HTTP requests answered, by route template (other: no route) and status code.");
+    for (const auto& [key, count] : requests_) {
+        write_sample(out, "halfway_http_requests_total",
+                     "route=\"" + escape_label(key.first) + "\",code=\"" +
+                         std::to_string(key.second) + "\"",
+                     std::to_string(count));
+    }
+
+    write_header(out, "halfway_jobs_total", "counter",
+                 "Render jobs by final status (rejected: refused by a full or closed queue).");
+    write_sample(out, "halfway_jobs_total", "status=\"done\"", std::to_string(jobs_done_));
+    write_sample(out, "halfway_jobs_total", "status=\"failed\"", std::to_string(jobs_failed_));
+    write_sample(out, "halfway_jobs_total", "status=\"rejected\"", std::to_string(jobs_rejected_));
+
+    write_histogram(out, "halfway_queue_wait_ms",
+                    "Time a job waited in the queue before a worker took it, in ms.", queue_wait_);
+    write_histogram(out, "halfway_render_ms", "Render and read-back time of done jobs, in ms.",
+                    render_);
+    write_histogram(out, "halfway_encode_ms", "Image encoding time of done jobs, in ms.", encode_);
+    write_histogram(out, "halfway_request_ms",
+                    "Time from a request's headers to its answer being queued for writing, in ms.",
+                    request_);
+
+    write_header(out, "halfway_queue_depth", "gauge", "Jobs waiting in the queue.");
+    write_sample(out, "halfway_queue_depth", "", std::to_string(gauges.queue_depth));
+    write_header(out, "halfway_busy_workers", "gauge", "Render workers running a job.");
+    write_sample(out, "halfway_busy_workers", "", std::to_string(gauges.busy_workers));
+    write_header(out, "halfway_result_store_bytes", "gauge",
+                 "Bytes held by the job result store (none exists yet: always 0).");
+    write_sample(out, "halfway_result_store_bytes", "", std::to_string(gauges.result_store_bytes));
+
+    write_header(out, "halfway_cache_hits_total", "counter",
+                 "Cache hits; program: a render found its shader program compiled.");
+    write_sample(out, "halfway_cache_hits_total", "cache=\"program\"",
+                 std::to_string(program_cache_hits_));
+    write_header(out, "halfway_cache_misses_total", "counter",
+                 "Cache misses; program: a render had to compile its shader program.");
+    write_sample(out, "halfway_cache_misses_total", "cache=\"program\"",
+                 std::to_string(program_cache_misses_));
+    return out;
+}
+
+} // namespace halfway::server
