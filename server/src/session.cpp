@@ -120,12 +120,8 @@ void session::on_read_header(beast::error_code ec, std::size_t /*bytes*/) {
     }
     if (ec == http::error::body_limit) {
         // Beast checks Content-Length against body_limit as soon as the headers are parsed:
-        // answer before the body is read, then close, since the body stays unread.
-        send(problem_response(protocol::error_code::too_large,
-                              "the request body exceeds max_body_bytes = " +
-                                  std::to_string(state_->config.limits.max_body_bytes),
-                              version_),
-             true);
+        // answer before the body is read.
+        send_body_too_large();
         return;
     }
     if (parser_->is_done()) {
@@ -151,6 +147,14 @@ void session::on_continue_written(beast::error_code ec, std::size_t /*bytes*/) {
     do_read_body();
 }
 
+void session::send_body_too_large() {
+    send(problem_response(protocol::error_code::too_large,
+                          "the request body exceeds max_body_bytes = " +
+                              std::to_string(state_->config.limits.max_body_bytes),
+                          version_),
+         true);
+}
+
 void session::do_read_body() {
     stream_.expires_after(state_->config.body_timeout);
     http::async_read(stream_, buffer_, *parser_,
@@ -159,12 +163,7 @@ void session::do_read_body() {
 
 void session::on_read_body(beast::error_code ec, std::size_t /*bytes*/) {
     if (ec == http::error::body_limit) {
-        // A chunked body (no Content-Length) grew past the limit.
-        send(problem_response(protocol::error_code::too_large,
-                              "the request body exceeds max_body_bytes = " +
-                                  std::to_string(state_->config.limits.max_body_bytes),
-                              version_),
-             true);
+        send_body_too_large(); // a chunked body (no Content-Length) grew past the limit
         return;
     }
     if (ec) {

@@ -49,6 +49,9 @@ private:
     // Sends response_ after adding the headers every answer carries. `close`: the connection
     // ends after it (the body was not read, or the protocol state is unknown).
     void send(response answer, bool close = false);
+    // 413 for a body past max_body_bytes, known from Content-Length or found while reading a
+    // chunked body; the connection closes since the rest of the body stays unread.
+    void send_body_too_large();
     void on_write(beast::error_code ec, std::size_t bytes);
     // Half-closes, then reads and drops what the client still sends for a short while, so that
     // unread request bytes do not make the kernel reset the connection before the client has
