@@ -25,6 +25,9 @@ target_link_libraries(halfway_server PUBLIC halfway::renderer Boost::headers Thr
 target_compile_definitions(halfway_server PUBLIC BOOST_ASIO_NO_DEPRECATED
                                           PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
 halfway_target_defaults(halfway_server)
+# The OpenAPI 3.1 description served at /v1/openapi.json; check_daemon.py holds it to the routes.
+halfway_embed(TARGET halfway_server NAMESPACE halfway::server SYMBOL openapi_json
+              FILE openapi.json)
 
 add_executable(halfwayd src/halfwayd_main.cpp)
 target_link_libraries(halfwayd PRIVATE halfway::server)

@@ -9,3 +9,10 @@ namespace halfway::protocol {
 std::string_view scene_schema_json();
 
 } // namespace halfway::protocol
+
+namespace halfway::server {
+
+// server/openapi.json, compiled into halfway_server by halfway_embed (server/CMakeLists.txt).
+std::string_view openapi_json();
+
+} // namespace halfway::server

@@ -17,9 +17,9 @@ namespace halfway::server {
 namespace {
 
 constexpr std::string_view render_path = "/v1/render";
-constexpr std::array<std::string_view, 6> get_paths{
-    "/healthz", "/readyz", "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
-    "/metrics"};
+constexpr std::array<std::string_view, 7> get_paths{
+    "/healthz", "/readyz",         "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
+    "/metrics", "/v1/openapi.json"};
 // The /metrics route label of every file answer of --static: one label for the whole folder,
 // so the label set stays bounded whatever paths clients ask for.
 constexpr std::string_view static_route = "static";
@@ -330,6 +330,11 @@ void session::answer_get(std::string_view path, const http::request<http::string
         answer.body() = state_->metrics.exposition({.queue_depth = state_->queue.depth(),
                                                     .busy_workers = state_->workers.busy_count(),
                                                     .result_store_bytes = 0});
+        answer.prepare_payload();
+    } else if (path == "/v1/openapi.json") {
+        answer = response{http::status::ok, version_};
+        answer.set(http::field::content_type, "application/json");
+        answer.body() = std::string(openapi_json());
         answer.prepare_payload();
     } else if (path == "/v1/default-scene.json") {
         answer = response{http::status::ok, version_};

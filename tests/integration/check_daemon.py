@@ -283,6 +283,39 @@ def check_metrics(daemon, default_scene):
     check(headers.get("allow") == "GET, HEAD", "/metrics 405 Allow: GET, HEAD")
 
 
+def check_openapi(daemon, default_scene):
+    """/v1/openapi.json is OpenAPI 3.1 and true to the routes: every documented path answers
+    every documented method with a documented status, any other method is 405 with exactly the
+    documented methods in Allow, and every route the daemon serves is documented."""
+    status, headers, body = daemon.request("GET", "/v1/openapi.json")
+    check(status == 200 and headers.get("content-type") == "application/json",
+          "/v1/openapi.json 200 JSON", status)
+    document = json.loads(body)
+    check(document.get("openapi") == "3.1.0", "openapi: version 3.1.0", document.get("openapi"))
+    paths = document.get("paths", {})
+    served = {"/v1/render", "/healthz", "/readyz", "/v1/info", "/v1/openapi.json",
+              "/v1/scene.schema.json", "/v1/default-scene.json", "/metrics"}
+    check(set(paths) == served, "openapi: documents exactly the served routes",
+          sorted(set(paths) ^ served))
+    for path, operations in paths.items():
+        methods = {method.upper() for method in operations}
+        status, headers, _ = daemon.request("DELETE", path)
+        allow = {m.strip() for m in headers.get("allow", "").split(",") if m.strip()}
+        check(status == 405 and allow == methods, f"openapi: {path} Allow is {sorted(methods)}",
+              f"{status} {sorted(allow)}")
+        for method, operation in operations.items():
+            if method == "post":
+                status = daemon.render(default_scene)[0]
+            else:
+                status = daemon.request(method.upper(), path)[0]
+            check(str(status) in operation.get("responses", {}),
+                  f"openapi: {method.upper()} {path} answers a documented status", status)
+        for operation in operations.values():
+            for code in operation.get("responses", {}):
+                check(re.fullmatch(r"[1-5]\d\d", code) is not None,
+                      f"openapi: {path} response key {code} is a status code")
+
+
 def check_basics(daemon, halfway, default_scene, scratch):
     # Health, readiness, info, schema.
     status, headers, body = daemon.request("GET", "/healthz")
@@ -425,6 +458,7 @@ def check_basics(daemon, halfway, default_scene, scratch):
 
     check_concurrent(daemon, halfway, scratch, 6, "1 worker")
     check_metrics(daemon, default_scene)
+    check_openapi(daemon, default_scene)
 
     # The embedded default scene; no static folder, so "/" is 404.
     status, headers, body = daemon.request("GET", "/v1/default-scene.json")
