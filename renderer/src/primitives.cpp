@@ -1,3 +1,4 @@
+#include <halfway/protocol/mesh_size.hpp>
 #include <halfway/renderer/primitives.hpp>
 
 #include <cmath>
@@ -49,17 +50,16 @@ double centred_fraction(std::uint64_t k, std::uint64_t n) {
     return (2 * static_cast<double>(k) - static_cast<double>(n)) / static_cast<double>(n);
 }
 
-std::uint64_t grid_size(std::uint64_t rows, std::uint64_t columns) {
-    return (rows + 1) * (columns + 1);
-}
-
-void reserve(mesh_data& mesh, std::uint64_t vertices, std::uint64_t triangles) {
-    if (vertices > std::numeric_limits<index_t>::max()) {
+// Reserves exactly what protocol::drawn_size says the primitive draws: the counts live in one
+// place, and a test holds every builder to them.
+void reserve(mesh_data& mesh, const protocol::mesh& shape) {
+    const auto size = protocol::drawn_size(shape);
+    if (!size || size->vertices > std::numeric_limits<index_t>::max()) {
         throw std::length_error("primitive has more vertices than 32-bit indices can address");
     }
-    mesh.positions.reserve(vertices);
-    mesh.normals.reserve(vertices);
-    mesh.indices.reserve(3 * triangles);
+    mesh.positions.reserve(size->vertices);
+    mesh.normals.reserve(size->vertices);
+    mesh.indices.reserve(3 * size->triangles);
 }
 
 index_t next_index(const mesh_data& mesh) {
@@ -77,6 +77,26 @@ void add_triangle(mesh_data& mesh, index_t a, index_t b, index_t c) {
 
 // A disc at height y facing `up ? +y : -y`: centre, then slices + 1 rim vertices at the given
 // radius (positions identical to a side's rim, so the seam between them is closed).
+// The quads (i, j) (i, j+1) (i+1, j+1) (i+1, j) of a (stacks + 1) x (slices + 1) side grid
+// starting at vertex 0, each as the triangles (i, j) (i, j+1) (i+1, j+1) and (i, j) (i+1, j+1)
+// (i+1, j); `apex_row` leaves out the second one in the last row, where a cone's (i+1, j) and
+// (i+1, j+1) are both the apex.
+void add_side_grid(mesh_data& mesh, index_t stacks, index_t slices, bool apex_row) {
+    const index_t row = slices + 1;
+    for (index_t i = 0; i < stacks; ++i) {
+        for (index_t j = 0; j < slices; ++j) {
+            const index_t a = i * row + j; // (i, j)
+            const index_t b = a + 1;       // (i, j+1)
+            const index_t d = a + row;     // (i+1, j)
+            const index_t c = d + 1;       // (i+1, j+1)
+            add_triangle(mesh, a, b, c);
+            if (!apex_row || i + 1 < stacks) {
+                add_triangle(mesh, a, c, d);
+            }
+        }
+    }
+}
+
 void add_cap(mesh_data& mesh, double radius, double y, std::uint32_t slices, bool up) {
     const glm::dvec3 normal(0, up ? 1 : -1, 0);
     const index_t centre = next_index(mesh);
@@ -101,7 +121,7 @@ mesh_data build_sphere(const protocol::sphere& shape) {
     const std::uint32_t slices = shape.slices;
     const std::uint32_t stacks = shape.stacks;
     mesh_data mesh;
-    reserve(mesh, grid_size(stacks, slices), 2ull * slices * (stacks - 1));
+    reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
         const glm::dvec2 theta = turn(i, 2ull * stacks); // pi i / stacks
         for (std::uint32_t j = 0; j <= slices; ++j) {
@@ -140,7 +160,7 @@ mesh_data build_box(const protocol::box& shape) {
     static constexpr double corners[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
     const glm::dvec3 half = shape.size / 2.0;
     mesh_data mesh;
-    reserve(mesh, 24, 12);
+    reserve(mesh, shape);
     for (const face& f : faces) {
         const index_t first = next_index(mesh);
         for (const auto& corner : corners) {
@@ -159,7 +179,7 @@ mesh_data build_plane(const protocol::plane& shape) {
     const std::uint32_t nz = shape.divisions_z;
     const glm::dvec2 half = shape.size / 2.0;
     mesh_data mesh;
-    reserve(mesh, grid_size(nx, nz), 2ull * nx * nz);
+    reserve(mesh, shape);
     for (std::uint32_t b = 0; b <= nz; ++b) {
         const double z = half.y * centred_fraction(b, nz);
         for (std::uint32_t a = 0; a <= nx; ++a) {
@@ -186,10 +206,8 @@ mesh_data build_cylinder(const protocol::cylinder& shape) {
     const std::uint32_t stacks = shape.stacks;
     const double r = shape.radius;
     const double half = shape.height / 2;
-    const std::uint64_t cap_vertices = shape.caps ? 2ull * (slices + 2) : 0;
-    const std::uint64_t cap_triangles = shape.caps ? 2ull * slices : 0;
     mesh_data mesh;
-    reserve(mesh, grid_size(stacks, slices) + cap_vertices, 2ull * slices * stacks + cap_triangles);
+    reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
         const double y = half * centred_fraction(i, stacks);
         for (std::uint32_t j = 0; j <= slices; ++j) {
@@ -197,17 +215,7 @@ mesh_data build_cylinder(const protocol::cylinder& shape) {
             add_vertex(mesh, {r * phi.x, y, -(r * phi.y)}, {phi.x, 0, -phi.y});
         }
     }
-    const index_t row = slices + 1;
-    for (index_t i = 0; i < stacks; ++i) {
-        for (index_t j = 0; j < slices; ++j) {
-            const index_t a = i * row + j; // (i, j)
-            const index_t b = a + 1;       // (i, j+1)
-            const index_t d = a + row;     // (i+1, j)
-            const index_t c = d + 1;       // (i+1, j+1)
-            add_triangle(mesh, a, b, c);
-            add_triangle(mesh, a, c, d);
-        }
-    }
+    add_side_grid(mesh, stacks, slices, /*apex_row=*/false);
     if (shape.caps) {
         add_cap(mesh, r, -half, slices, false);
         add_cap(mesh, r, half, slices, true);
@@ -227,8 +235,7 @@ mesh_data build_cone(const protocol::cone& shape) {
     const double radial = h / slant;
     const double rise = r / slant;
     mesh_data mesh;
-    reserve(mesh, grid_size(stacks, slices) + (shape.cap ? slices + 2ull : 0),
-            slices * (2ull * stacks - 1) + (shape.cap ? slices : 0));
+    reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
         const double y = half * centred_fraction(i, stacks);
         const double ring =
@@ -239,19 +246,7 @@ mesh_data build_cone(const protocol::cone& shape) {
                        {radial * phi.x, rise, -(radial * phi.y)});
         }
     }
-    const index_t row = slices + 1;
-    for (index_t i = 0; i < stacks; ++i) {
-        for (index_t j = 0; j < slices; ++j) {
-            const index_t a = i * row + j; // (i, j)
-            const index_t b = a + 1;       // (i, j+1)
-            const index_t d = a + row;     // (i+1, j)
-            const index_t c = d + 1;       // (i+1, j+1)
-            add_triangle(mesh, a, b, c);
-            if (i + 1 < stacks) {
-                add_triangle(mesh, a, c, d); // in the apex row c and d are both the apex
-            }
-        }
-    }
+    add_side_grid(mesh, stacks, slices, /*apex_row=*/true);
     if (shape.cap) {
         add_cap(mesh, r, -half, slices, false);
     }
@@ -264,7 +259,7 @@ mesh_data build_torus(const protocol::torus& shape) {
     const double major = shape.major_radius;
     const double minor = shape.minor_radius;
     mesh_data mesh;
-    reserve(mesh, grid_size(slices, stacks), 2ull * slices * stacks);
+    reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= slices; ++i) {
         const glm::dvec2 phi = turn(i, slices);
         for (std::uint32_t j = 0; j <= stacks; ++j) {
