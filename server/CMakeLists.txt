@@ -6,9 +6,11 @@ find_package(Threads REQUIRED)
 
 add_library(halfway_server
     src/app_state.cpp
+    src/canary.cpp
     src/http_negotiation.cpp
     src/http_problem.cpp
     src/job_queue.cpp
+    src/job_store.cpp
     src/listener.cpp
     src/metrics.cpp
     src/server.cpp

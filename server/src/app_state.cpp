@@ -7,17 +7,24 @@ namespace halfway::server {
 
 namespace {
 
-renderer::context_options context_options_of(const server_config& config) {
-    renderer::context_options options;
-    options.device = config.egl_device;
+worker_options worker_options_of(const server_config& config) {
+    worker_options options;
+    options.context.device = config.egl_device;
+    options.canary_interval = config.canary_interval;
+    options.inject_context_loss_every = config.inject_context_loss_every;
+    options.inject_canary_failures = config.inject_canary_failures;
     return options;
 }
 
 } // namespace
 
 app_state::app_state(server_config configuration)
-    : config(std::move(configuration)), queue(config.limits.queue_capacity),
-      workers(queue, config.workers, context_options_of(config)) {
+    : config(std::move(configuration)),
+      jobs({.retention = std::chrono::seconds(config.limits.result_retention_s),
+            .bytes = config.limits.result_retention_bytes},
+           metrics),
+      queue(config.limits.queue_capacity),
+      workers(queue, config.workers, worker_options_of(config), metrics) {
     std::random_device entropy;
     char prefix[9];
     std::snprintf(prefix, sizeof prefix, "%08x", static_cast<unsigned>(entropy()));

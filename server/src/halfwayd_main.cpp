@@ -14,6 +14,7 @@
 #include <string>
 #include <system_error>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 namespace {
@@ -105,6 +106,7 @@ std::vector<option> make_options() {
         {"body-timeout-ms", &server::server_config::body_timeout},
         {"write-timeout-ms", &server::server_config::write_timeout},
         {"drain-timeout-ms", &server::server_config::drain_timeout},
+        {"canary-interval-ms", &server::server_config::canary_interval},
     };
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",
@@ -117,6 +119,21 @@ std::vector<option> make_options() {
                                c.*field = std::chrono::milliseconds(ms);
                                return std::string();
                            }});
+    }
+    using counter = std::uint32_t server::server_config::*;
+    const std::tuple<const char*, const char*, counter> faults[] = {
+        {"inject-context-loss-every",
+         "testing aid: after every Nth job a worker's context counts as lost (0: never)",
+         &server::server_config::inject_context_loss_every},
+        {"inject-canary-failures",
+         "testing aid: the first N canaries after start-up fail (0: none)",
+         &server::server_config::inject_canary_failures},
+    };
+    for (const auto& [name, description, field] : faults) {
+        options.push_back(
+            {name, description, "0", [field](server::server_config& c, std::string_view v) {
+                 return parse_number(v, c.*field, std::uint32_t{0});
+             }});
     }
     const auto limit_defaults = protocol::to_json(defaults.limits);
     for (const auto& field : protocol::limit_fields()) {

@@ -79,17 +79,20 @@ bool is_json_media_type(std::string_view content_type) {
     return lower(trim(content_type.substr(0, content_type.find(';')))) == "application/json";
 }
 
-std::optional<renderer::image_format> negotiate_format(std::string_view accept) {
-    using renderer::image_format;
-    constexpr std::array formats{image_format::png, image_format::exr, image_format::tiff};
-    if (trim(accept).empty()) {
-        return image_format::png;
-    }
-    struct score {
-        double q = -1; // -1: no range matched
-        int specificity = -1;
-    };
-    std::array<score, formats.size()> scores{};
+namespace {
+
+constexpr std::array supported_formats{renderer::image_format::png, renderer::image_format::exr,
+                                       renderer::image_format::tiff};
+
+struct format_score {
+    double q = -1; // -1: no range matched
+    int specificity = -1;
+};
+
+// Each supported format's q under `accept` (not empty), from its most specific matching range
+// (RFC 9110 12.5.1).
+std::array<format_score, supported_formats.size()> score_formats(std::string_view accept) {
+    std::array<format_score, supported_formats.size()> scores{};
     for (const std::string_view element : split(accept, ',')) {
         if (element.empty()) {
             continue;
@@ -97,8 +100,8 @@ std::optional<renderer::image_format> negotiate_format(std::string_view accept) 
         const auto parameters = split(element, ';');
         const std::string range = lower(parameters.front());
         const double q = quality(parameters);
-        for (std::size_t i = 0; i < formats.size(); ++i) {
-            const std::string_view type = renderer::media_type(formats[i]);
+        for (std::size_t i = 0; i < supported_formats.size(); ++i) {
+            const std::string_view type = renderer::media_type(supported_formats[i]);
             int specificity = -1;
             if (range == type) {
                 specificity = 2;
@@ -107,14 +110,23 @@ std::optional<renderer::image_format> negotiate_format(std::string_view accept) 
             } else if (range == "*/*") {
                 specificity = 0;
             }
-            // The most specific matching range decides a type's q (RFC 9110 12.5.1).
             if (specificity > scores[i].specificity) {
                 scores[i] = {q, specificity};
             }
         }
     }
+    return scores;
+}
+
+} // namespace
+
+std::optional<renderer::image_format> negotiate_format(std::string_view accept) {
+    if (trim(accept).empty()) {
+        return renderer::image_format::png;
+    }
+    const auto scores = score_formats(accept);
     std::optional<std::size_t> best;
-    for (std::size_t i = 0; i < formats.size(); ++i) {
+    for (std::size_t i = 0; i < supported_formats.size(); ++i) {
         if (scores[i].q <= 0) {
             continue;
         }
@@ -126,7 +138,20 @@ std::optional<renderer::image_format> negotiate_format(std::string_view accept) 
     if (!best) {
         return std::nullopt;
     }
-    return formats[*best];
+    return supported_formats[*best];
+}
+
+bool accepts(std::string_view accept, renderer::image_format format) {
+    if (trim(accept).empty()) {
+        return true;
+    }
+    const auto scores = score_formats(accept);
+    for (std::size_t i = 0; i < supported_formats.size(); ++i) {
+        if (supported_formats[i] == format) {
+            return scores[i].q > 0;
+        }
+    }
+    return false;
 }
 
 std::string make_etag(std::string_view content_hash, renderer::image_format format,

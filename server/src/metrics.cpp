@@ -71,7 +71,9 @@ void metrics_registry::count_rejected() {
 void metrics_registry::count_finished(const job_outcome& outcome) {
     const std::lock_guard lock(mutex_);
     queue_wait_.observe(outcome.queue_ms);
-    if (outcome.error) {
+    if (outcome.error == protocol::error_code::deadline_exceeded) {
+        ++jobs_deadline_exceeded_;
+    } else if (outcome.error) {
         ++jobs_failed_;
     } else {
         ++jobs_done_;
@@ -81,6 +83,26 @@ void metrics_registry::count_finished(const job_outcome& outcome) {
     if (outcome.program_cache_hit) {
         ++(*outcome.program_cache_hit ? program_cache_hits_ : program_cache_misses_);
     }
+}
+
+void metrics_registry::count_deadline_exceeded() {
+    const std::lock_guard lock(mutex_);
+    ++jobs_deadline_exceeded_;
+}
+
+void metrics_registry::count_cancelled(cancel_reason reason) {
+    const std::lock_guard lock(mutex_);
+    ++(reason == cancel_reason::disconnect ? jobs_cancelled_disconnect_ : jobs_cancelled_deleted_);
+}
+
+void metrics_registry::count_worker_restart() {
+    const std::lock_guard lock(mutex_);
+    ++worker_restarts_;
+}
+
+void metrics_registry::count_canary(bool passed) {
+    const std::lock_guard lock(mutex_);
+    ++(passed ? canaries_passed_ : canaries_failed_);
 }
 
 void metrics_registry::write_histogram(std::string& out, std::string_view name,
@@ -116,6 +138,27 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_jobs_total", "status=\"done\"", std::to_string(jobs_done_));
     write_sample(out, "halfway_jobs_total", "status=\"failed\"", std::to_string(jobs_failed_));
     write_sample(out, "halfway_jobs_total", "status=\"rejected\"", std::to_string(jobs_rejected_));
+    write_sample(out, "halfway_jobs_total", "status=\"cancelled\"",
+                 std::to_string(jobs_cancelled_disconnect_ + jobs_cancelled_deleted_));
+    write_sample(out, "halfway_jobs_total", "status=\"deadline_exceeded\"",
+                 std::to_string(jobs_deadline_exceeded_));
+    write_header(out, "halfway_jobs_cancelled_total", "counter",
+                 "Jobs cancelled while queued or running, by why: disconnect (a /v1/render "
+                 "client went away), delete (DELETE /v1/jobs/{id}).");
+    write_sample(out, "halfway_jobs_cancelled_total", "reason=\"disconnect\"",
+                 std::to_string(jobs_cancelled_disconnect_));
+    write_sample(out, "halfway_jobs_cancelled_total", "reason=\"delete\"",
+                 std::to_string(jobs_cancelled_deleted_));
+    write_header(out, "halfway_worker_restarts_total", "counter",
+                 "Render workers whose GL context was destroyed and created anew (context "
+                 "lost, failed canary).");
+    write_sample(out, "halfway_worker_restarts_total", "", std::to_string(worker_restarts_));
+    write_header(out, "halfway_canary_renders_total", "counter",
+                 "Canary renders that check each worker's output, by result.");
+    write_sample(out, "halfway_canary_renders_total", "result=\"pass\"",
+                 std::to_string(canaries_passed_));
+    write_sample(out, "halfway_canary_renders_total", "result=\"fail\"",
+                 std::to_string(canaries_failed_));
 
     write_histogram(out, "halfway_queue_wait_ms",
                     "Time a job waited in the queue before a worker took it, in ms.", queue_wait_);
@@ -130,9 +173,14 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_queue_depth", "", std::to_string(gauges.queue_depth));
     write_header(out, "halfway_busy_workers", "gauge", "Render workers running a job.");
     write_sample(out, "halfway_busy_workers", "", std::to_string(gauges.busy_workers));
+    write_header(out, "halfway_ready_workers", "gauge",
+                 "Render workers whose context passed its last canary.");
+    write_sample(out, "halfway_ready_workers", "", std::to_string(gauges.ready_workers));
     write_header(out, "halfway_result_store_bytes", "gauge",
-                 "Bytes held by the job result store (none exists yet: always 0).");
+                 "Bytes charged by ended /v1/jobs jobs (images plus a fixed overhead each).");
     write_sample(out, "halfway_result_store_bytes", "", std::to_string(gauges.result_store_bytes));
+    write_header(out, "halfway_stored_jobs", "gauge", "/v1/jobs records, live and ended.");
+    write_sample(out, "halfway_stored_jobs", "", std::to_string(gauges.stored_jobs));
 
     write_header(out, "halfway_cache_hits_total", "counter",
                  "Cache hits; program: a render found its shader program compiled.");

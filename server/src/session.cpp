@@ -9,6 +9,7 @@
 #include <boost/beast/core/string.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <iostream>
 
@@ -17,6 +18,11 @@ namespace halfway::server {
 namespace {
 
 constexpr std::string_view render_path = "/v1/render";
+constexpr std::string_view jobs_path = "/v1/jobs";
+constexpr std::string_view jobs_prefix = "/v1/jobs/";
+constexpr std::string_view image_suffix = "/image";
+// The per-request deadline, in whole milliseconds from 1 to limits.deadline_ms (the default).
+constexpr std::string_view deadline_header = "Halfway-Deadline-Ms";
 constexpr std::array<std::string_view, 7> get_paths{
     "/healthz", "/readyz",         "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
     "/metrics", "/v1/openapi.json"};
@@ -60,7 +66,8 @@ nlohmann::json media_types_json() {
 } // namespace
 
 session::session(tcp::socket&& socket, std::shared_ptr<app_state> state)
-    : stream_(std::move(socket)), state_(std::move(state)) {}
+    : stream_(std::move(socket)), state_(std::move(state)),
+      deadline_timer_(stream_.get_executor()) {}
 
 void session::run() {
     // The acceptor handed us the socket on its own thread; start on the session's strand so
@@ -187,6 +194,42 @@ void session::handle_request() {
         handle_render(request);
         return;
     }
+    if (path_ == jobs_path) {
+        route_ = path_;
+        if (method != http::verb::post) {
+            auto answer = problem_response(protocol::error_code::method_not_allowed,
+                                           method_ + " is not allowed on " + path_, version_);
+            answer.set(http::field::allow, "POST");
+            send(std::move(answer));
+            return;
+        }
+        handle_jobs_post(request);
+        return;
+    }
+    if (path_.rfind(jobs_prefix, 0) == 0) {
+        std::string_view id = std::string_view(path_).substr(jobs_prefix.size());
+        const bool image = id.size() > image_suffix.size() &&
+                           id.substr(id.size() - image_suffix.size()) == image_suffix;
+        if (image) {
+            id.remove_suffix(image_suffix.size());
+        }
+        // Anything else under /v1/jobs/ (a deeper path, an empty id) is no resource: 404 with
+        // route "other" like every unknown path.
+        if (!id.empty() && id.find('/') == std::string_view::npos) {
+            route_ = image ? "/v1/jobs/{id}/image" : "/v1/jobs/{id}";
+            const bool allowed = method == http::verb::get || method == http::verb::head ||
+                                 (!image && method == http::verb::delete_);
+            if (!allowed) {
+                auto answer = problem_response(protocol::error_code::method_not_allowed,
+                                               method_ + " is not allowed on " + route_, version_);
+                answer.set(http::field::allow, image ? "GET, HEAD" : "GET, HEAD, DELETE");
+                send(std::move(answer));
+                return;
+            }
+            handle_job(id, image, request);
+            return;
+        }
+    }
     if (std::find(get_paths.begin(), get_paths.end(), path_) != get_paths.end()) {
         route_ = path_;
         if (method != http::verb::get && method != http::verb::head) {
@@ -207,87 +250,336 @@ void session::handle_request() {
     send(problem_response(protocol::error_code::not_found, "no resource at " + path_, version_));
 }
 
-void session::handle_render(const http::request<http::string_body>& request) {
+std::optional<session::render_request>
+session::accept_render_request(const http::request<http::string_body>& request) {
     if (!is_json_media_type(request[http::field::content_type])) {
         send(problem_response(protocol::error_code::unsupported_media_type,
                               "a scene is sent as Content-Type: application/json", version_));
-        return;
+        return std::nullopt;
     }
     const auto format = negotiate_format(request[http::field::accept]);
     if (!format) {
         send(problem_response(protocol::error_code::not_acceptable,
                               "supported media types: image/png, image/x-exr, image/tiff",
                               version_));
-        return;
+        return std::nullopt;
+    }
+    const std::uint32_t deadline_limit = state_->config.limits.deadline_ms;
+    std::uint32_t deadline_ms = deadline_limit;
+    if (const auto text = request[deadline_header]; !text.empty()) {
+        std::uint64_t asked = 0;
+        const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), asked);
+        if (error != std::errc{} || end != text.data() + text.size() || asked < 1 ||
+            asked > deadline_limit) {
+            send(problem_response(protocol::error_code::invalid_value,
+                                  std::string(deadline_header) +
+                                      " must be a whole number of milliseconds from 1 to " +
+                                      std::to_string(deadline_limit) + " (deadline_ms), got '" +
+                                      std::string(text.substr(0, 64)) + "'",
+                                  version_));
+            return std::nullopt;
+        }
+        deadline_ms = static_cast<std::uint32_t>(asked);
     }
     // Validation on the I/O thread, before anything is queued: a worker only sees good scenes.
     auto parsed = protocol::parse_scene(request.body(), state_->config.limits);
     if (!parsed.value) {
         send(problem_response(parsed.faults, version_));
+        return std::nullopt;
+    }
+    render_request accepted;
+    accepted.etag =
+        make_etag(protocol::content_hash(*parsed.value), *format, app_state::renderer_version());
+    accepted.scene = std::move(*parsed.value);
+    accepted.format = *format;
+    accepted.deadline = std::chrono::milliseconds(deadline_ms);
+    return accepted;
+}
+
+void session::send_queue_refused() {
+    state_->metrics.count_rejected();
+    const bool closed = state_->draining.load();
+    auto answer =
+        problem_response(protocol::error_code::queue_full,
+                         closed ? std::string("the daemon is shutting down")
+                                : "the render queue is full (" +
+                                      std::to_string(state_->queue.capacity()) + " jobs waiting)",
+                         version_);
+    answer.set(http::field::retry_after, "1");
+    send(std::move(answer), closed);
+}
+
+void session::handle_render(const http::request<http::string_body>& request) {
+    auto accepted = accept_render_request(request);
+    if (!accepted) {
         return;
     }
-    std::string etag =
-        make_etag(protocol::content_hash(*parsed.value), *format, app_state::renderer_version());
     if (const auto tags = request[http::field::if_none_match];
-        !tags.empty() && if_none_match_matches(tags, etag)) {
+        !tags.empty() && if_none_match_matches(tags, accepted->etag)) {
         response answer{http::status::not_modified, version_};
-        answer.set(http::field::etag, etag);
+        answer.set(http::field::etag, accepted->etag);
         send(std::move(answer));
         return;
     }
 
+    const auto now = std::chrono::steady_clock::now();
+    auto ticket = std::make_shared<job_ticket>(now + accepted->deadline);
     render_job job;
-    job.scene = std::move(*parsed.value);
-    job.format = *format;
-    job.enqueued = std::chrono::steady_clock::now();
-    // The callback runs on the worker thread. It holds the session strongly, so the answer can
-    // still be written when the job ends (a weak hold plus cancel-on-disconnect is not done
-    // yet, docs/daemon.md), and it only posts: the session is touched on its strand alone.
-    job.complete = [self = shared_from_this(), executor = stream_.get_executor(), etag,
-                    format = *format](job_outcome outcome) {
-        net::post(executor, [self, etag, format, outcome = std::move(outcome)]() mutable {
-            self->on_render_done(std::move(outcome), etag, format);
+    job.scene = std::move(accepted->scene);
+    job.format = accepted->format;
+    job.enqueued = now;
+    job.ticket = ticket;
+    // Runs on the worker thread and only posts: the session is touched on its strand alone.
+    // A weak hold: a session whose client went away is not kept alive by its job.
+    job.complete = [weak = weak_from_this(), executor = stream_.get_executor(),
+                    ticket](job_outcome outcome) {
+        net::post(executor, [weak, ticket, outcome = std::move(outcome)]() mutable {
+            if (const auto self = weak.lock()) {
+                self->on_render_done(std::move(outcome), ticket);
+            }
         });
     };
     // Counted before the push: a worker may finish the job before try_push even returns.
     in_flight_.emplace(state_->renders_in_flight);
-    switch (state_->queue.try_push(std::move(job))) {
-    case job_queue::push_result::queued:
-        return;
-    case job_queue::push_result::full:
-    case job_queue::push_result::closed: {
+    if (state_->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
         in_flight_.reset();
-        state_->metrics.count_rejected();
-        const bool closed = state_->draining.load();
-        auto answer = problem_response(protocol::error_code::queue_full,
-                                       closed ? std::string("the daemon is shutting down")
-                                              : "the render queue is full (" +
-                                                    std::to_string(state_->queue.capacity()) +
-                                                    " jobs waiting)",
-                                       version_);
-        answer.set(http::field::retry_after, "1");
-        send(std::move(answer), closed);
+        send_queue_refused();
         return;
     }
-    }
+    render_ticket_ = std::move(ticket);
+    render_etag_ = std::move(accepted->etag);
+    render_format_ = accepted->format;
+    render_deadline_ = accepted->deadline;
+    deadline_timer_.expires_at(render_ticket_->deadline());
+    deadline_timer_.async_wait(
+        beast::bind_front_handler(&session::on_render_deadline, shared_from_this()));
+    do_watch();
 }
 
-void session::on_render_done(job_outcome outcome, const std::string& etag,
-                             renderer::image_format format) {
-    state_->metrics.count_finished(outcome);
+void session::do_watch() {
+    watching_ = true;
+    // No stream timeout while watching: the deadline timer bounds the wait.
+    stream_.expires_never();
+    stream_.async_read_some(buffer_.prepare(1024),
+                            beast::bind_front_handler(&session::on_watch, shared_from_this()));
+}
+
+void session::on_watch(beast::error_code ec, std::size_t bytes) {
+    watching_ = false;
+    if (!ec) {
+        buffer_.commit(bytes);
+    }
+    if (parked_answer_) {
+        auto answer = std::move(*parked_answer_);
+        parked_answer_.reset();
+        send(std::move(answer));
+        return;
+    }
+    if (!render_ticket_) {
+        return;
+    }
+    if (!ec) {
+        // A pipelining client: its next request waits in buffer_. Keep watching while that
+        // stays small; past it the wait goes on unwatched, bounded by the deadline.
+        if (buffer_.size() < state_->config.max_header_bytes) {
+            do_watch();
+        }
+        return;
+    }
+    // End of stream or a reset: the client has gone. Its job is cancelled unless it already
+    // ended, and the connection closes now.
+    if (render_ticket_->try_finish(job_phase::cancelled)) {
+        state_->metrics.count_cancelled(metrics_registry::cancel_reason::disconnect);
+    }
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
+            .count();
+    std::cerr << (method_ + " " + path_ + " - " + format_ms(ms) + " ms id=" + request_id_ +
+                  " client went away: job cancelled\n")
+              << std::flush;
+    render_ticket_.reset();
+    deadline_timer_.cancel();
+    in_flight_.reset();
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream_.close();
+}
+
+void session::on_render_deadline(beast::error_code ec) {
+    if (ec || !render_ticket_) {
+        return;
+    }
+    // The worker may have ended the job a moment ago: then its outcome is on the way.
+    if (!render_ticket_->try_finish(job_phase::deadline_exceeded)) {
+        return;
+    }
+    state_->metrics.count_deadline_exceeded();
+    finish_render(problem_response(protocol::error_code::deadline_exceeded,
+                                   "queue wait plus render did not end within the deadline of " +
+                                       std::to_string(render_deadline_.count()) + " ms",
+                                   version_));
+}
+
+void session::on_render_done(job_outcome outcome, const std::shared_ptr<job_ticket>& ticket) {
+    if (ticket != render_ticket_) {
+        return; // answered already (its deadline) or the client went away
+    }
     if (outcome.error) {
-        send(problem_response(*outcome.error, outcome.detail, version_));
+        finish_render(problem_response(*outcome.error, outcome.detail, version_));
         return;
     }
     response answer{http::status::ok, version_};
-    answer.set(http::field::content_type, renderer::media_type(format));
-    answer.set(http::field::etag, etag);
+    answer.set(http::field::content_type, renderer::media_type(render_format_));
+    answer.set(http::field::etag, render_etag_);
     answer.set("Server-Timing", "queue;dur=" + format_ms(outcome.queue_ms) +
                                     ", render;dur=" + format_ms(outcome.render_ms) +
                                     ", encode;dur=" + format_ms(outcome.encode_ms));
     answer.body().assign(outcome.bytes.begin(), outcome.bytes.end());
     answer.prepare_payload();
+    finish_render(std::move(answer));
+}
+
+void session::finish_render(response answer) {
+    render_ticket_.reset();
+    deadline_timer_.cancel();
+    if (watching_) {
+        // A read is pending on the socket and the parser needs it back: cancel it and answer
+        // from its handler (on_watch).
+        parked_answer_ = std::move(answer);
+        stream_.socket().cancel();
+        return;
+    }
     send(std::move(answer));
+}
+
+void session::handle_jobs_post(const http::request<http::string_body>& request) {
+    auto accepted = accept_render_request(request);
+    if (!accepted) {
+        return;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    auto ticket = std::make_shared<job_ticket>(now + accepted->deadline);
+    const std::string id =
+        state_->jobs.add(ticket, accepted->format, std::move(accepted->etag), now);
+    render_job job;
+    job.scene = std::move(accepted->scene);
+    job.format = accepted->format;
+    job.enqueued = now;
+    job.ticket = std::move(ticket);
+    // On the worker thread, straight into the (thread-safe) store. The token keeps the drain
+    // waiting for the job for as long as the job exists, queued or running.
+    job.complete = [jobs = &state_->jobs, id,
+                    token = std::make_shared<in_flight_token>(state_->renders_in_flight)](
+                       job_outcome outcome) {
+        jobs->finish(id, std::move(outcome), std::chrono::steady_clock::now());
+    };
+    if (state_->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
+        state_->jobs.forget(id);
+        send_queue_refused();
+        return;
+    }
+    const std::string location = std::string(jobs_prefix) + id;
+    auto answer = json_response(http::status::accepted,
+                                {{"id", id},
+                                 {"status", "queued"},
+                                 {"href", location},
+                                 {"image", location + std::string(image_suffix)}},
+                                version_);
+    answer.set(http::field::location, location);
+    send(std::move(answer));
+}
+
+void session::handle_job(std::string_view id, bool image,
+                         const http::request<http::string_body>& request) {
+    const auto now = std::chrono::steady_clock::now();
+    const std::string key(id);
+    if (request.method() == http::verb::delete_) {
+        if (state_->jobs.remove(key, now) == job_store::delete_result::not_found) {
+            send(problem_response(protocol::error_code::not_found,
+                                  "no job " + key + " (unknown, or its result expired)", version_));
+            return;
+        }
+        send(response{http::status::no_content, version_});
+        return;
+    }
+    const auto job = state_->jobs.find(key, now);
+    if (!job) {
+        send(problem_response(protocol::error_code::not_found,
+                              "no job " + key + " (unknown, or its result expired)", version_));
+        return;
+    }
+    const std::string location = std::string(jobs_prefix) + key;
+    if (!image) {
+        nlohmann::json status{{"id", key},
+                              {"status", status_name(job->phase)},
+                              {"media_type", renderer::media_type(job->format)},
+                              {"href", location}};
+        if (job->queue_ms) {
+            status["queue_ms"] = *job->queue_ms;
+        }
+        if (job->render_ms) {
+            status["render_ms"] = *job->render_ms;
+        }
+        if (job->encode_ms) {
+            status["encode_ms"] = *job->encode_ms;
+        }
+        if (job->phase == job_phase::done) {
+            status["image"] = location + std::string(image_suffix);
+        }
+        if (job->error) {
+            const protocol::fault fault{*job->error, std::nullopt, job->detail};
+            status["error"] = protocol::problem_document(std::span(&fault, 1));
+        }
+        send_get_answer(json_response(http::status::ok, status, version_), request);
+        return;
+    }
+    switch (job->phase) {
+    case job_phase::queued:
+    case job_phase::running: {
+        auto answer = problem_response(
+            protocol::error_code::not_ready,
+            "job " + key + " is " + std::string(status_name(job->phase)) + "; poll " + location,
+            version_);
+        answer.set(http::field::retry_after, "1");
+        send(std::move(answer));
+        return;
+    }
+    case job_phase::cancelled:
+        send(problem_response(protocol::error_code::not_found,
+                              "job " + key + " was cancelled and has no image", version_));
+        return;
+    case job_phase::failed:
+    case job_phase::deadline_exceeded:
+        send(problem_response(job->error.value_or(protocol::error_code::render_failed),
+                              "job " + key + " failed: " + job->detail, version_));
+        return;
+    case job_phase::done:
+        break;
+    }
+    if (!accepts(request[http::field::accept], job->format)) {
+        send(problem_response(protocol::error_code::not_acceptable,
+                              "job " + key + " was rendered as " +
+                                  std::string(renderer::media_type(job->format)) +
+                                  ", which the Accept header refuses",
+                              version_));
+        return;
+    }
+    if (const auto tags = request[http::field::if_none_match];
+        !tags.empty() && if_none_match_matches(tags, job->etag)) {
+        response answer{http::status::not_modified, version_};
+        answer.set(http::field::etag, job->etag);
+        send(std::move(answer));
+        return;
+    }
+    response answer{http::status::ok, version_};
+    answer.set(http::field::content_type, renderer::media_type(job->format));
+    answer.set(http::field::etag, job->etag);
+    answer.set("Server-Timing", "queue;dur=" + format_ms(job->queue_ms.value_or(0)) +
+                                    ", render;dur=" + format_ms(job->render_ms.value_or(0)) +
+                                    ", encode;dur=" + format_ms(job->encode_ms.value_or(0)));
+    answer.body() = *job->image;
+    answer.prepare_payload();
+    send_get_answer(std::move(answer), request);
 }
 
 void session::answer_get(std::string_view path, const http::request<http::string_body>& request) {
@@ -322,14 +614,18 @@ void session::answer_get(std::string_view path, const http::request<http::string
                                 {"workers", state_->workers.size()},
                                 {"queue_capacity", state_->queue.capacity()},
                                 {"limits", protocol::to_json(state_->config.limits)},
-                                {"media_types", media_types_json()}},
+                                {"media_types", media_types_json()},
+                                {"deadline_header", deadline_header}},
                                version_);
     } else if (path == "/metrics") {
         answer = response{http::status::ok, version_};
         answer.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
+        const auto now = std::chrono::steady_clock::now();
         answer.body() = state_->metrics.exposition({.queue_depth = state_->queue.depth(),
                                                     .busy_workers = state_->workers.busy_count(),
-                                                    .result_store_bytes = 0});
+                                                    .ready_workers = state_->workers.ready_count(),
+                                                    .result_store_bytes = state_->jobs.bytes(now),
+                                                    .stored_jobs = state_->jobs.size(now)});
         answer.prepare_payload();
     } else if (path == "/v1/openapi.json") {
         answer = response{http::status::ok, version_};

@@ -17,3 +17,8 @@ target_compile_definitions(gl_context_test PRIVATE GL_GLEXT_PROTOTYPES=1)
 halfway_add_gtest(scene_renderer_test TIER gl
     SOURCES scene_renderer_test.cpp
     LIBS halfway::renderer halfway_test_support PkgConfig::OpenImageIO)
+
+# The daemon's readiness canary on the real renderer.
+halfway_add_gtest(canary_render_test TIER gl
+    SOURCES canary_render_test.cpp
+    LIBS halfway::server)

@@ -11,3 +11,4 @@ halfway_add_gtest(protocol_test TIER unit
     LIBS halfway::protocol)
 add_subdirectory(geometry)
 add_subdirectory(reference)
+add_subdirectory(server)

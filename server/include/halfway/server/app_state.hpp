@@ -1,6 +1,7 @@
 #pragma once
 
 #include <halfway/server/job_queue.hpp>
+#include <halfway/server/job_store.hpp>
 #include <halfway/server/metrics.hpp>
 #include <halfway/server/server_config.hpp>
 #include <halfway/server/worker_pool.hpp>
@@ -28,15 +29,20 @@ public:
     app_state(const app_state&) = delete;
     app_state& operator=(const app_state&) = delete;
 
+    // In this order: the workers (last) are joined first on destruction, and they use every
+    // member above them.
     const server_config config;
-    job_queue queue;
-    worker_pool workers;
     // /metrics; thread-safe (metrics.hpp).
     metrics_registry metrics;
+    // The jobs of /v1/jobs; thread-safe (job_store.hpp).
+    job_store jobs;
+    job_queue queue;
+    worker_pool workers;
 
     // Set on the first SIGTERM / SIGINT: /readyz answers 503, answers carry Connection: close.
     std::atomic<bool> draining{false};
-    // Render requests queued or running whose answer is not written yet; the drain waits for 0.
+    // Jobs queued or running: /v1/render requests whose answer is not written yet, and
+    // /v1/jobs jobs not yet ended. The drain waits for 0.
     std::atomic<std::size_t> renders_in_flight{0};
 
     // The daemon's version, and the renderer version that goes into every ETag: a change to

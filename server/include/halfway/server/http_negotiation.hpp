@@ -18,6 +18,10 @@ bool is_json_media_type(std::string_view content_type);
 // absent or empty Accept is png. nullopt: nothing supported is acceptable (406).
 std::optional<renderer::image_format> negotiate_format(std::string_view accept);
 
+// Whether `accept` allows `format` (q > 0); an absent or empty Accept allows anything. For a
+// stored result, whose format was chosen when the job was posted.
+bool accepts(std::string_view accept, renderer::image_format format);
+
 // The strong entity tag of a render: the canonical scene hash, the output format and the
 // renderer version, quoted: "sha256:...;png;halfway-0.1.0".
 std::string make_etag(std::string_view content_hash, renderer::image_format format,

@@ -20,7 +20,9 @@ namespace halfway::server {
 struct metrics_gauges {
     std::size_t queue_depth = 0;
     unsigned busy_workers = 0;
-    std::uint64_t result_store_bytes = 0; // 0: there is no result store yet
+    unsigned ready_workers = 0;
+    std::uint64_t result_store_bytes = 0; // job_store::bytes()
+    std::size_t stored_jobs = 0;          // job_store::size(): /v1/jobs records, live and ended
 };
 
 // Threading: requests and rejected jobs are counted on the I/O thread, finished jobs on the
@@ -31,7 +33,7 @@ struct metrics_gauges {
 // always equals its _count, and jobs_total{done} always equals render_ms's _count.
 class metrics_registry {
 public:
-    enum class job_status { done, failed, rejected };
+    enum class cancel_reason { disconnect, deleted };
 
     // Bucket upper bounds in milliseconds, shared by the four histograms: from sub-ms answers
     // (/healthz, cached 304s) to multi-second renders of large MSAA scenes.
@@ -43,8 +45,18 @@ public:
     void count_request(std::string_view route, unsigned code, double ms);
     // A job the queue refused (queue_full or shutting down).
     void count_rejected();
-    // A job a worker took and finished: its status, timings and program cache use.
+    // A job whose end a worker decided: done, failed, or deadline_exceeded when the worker
+    // found the deadline passed (before or after rendering); its timings and program cache use.
     void count_finished(const job_outcome& outcome);
+    // A job ended as deadline_exceeded by someone else than a worker: a session's deadline
+    // timer, or the job store reading a job past its deadline.
+    void count_deadline_exceeded();
+    // A job cancelled while queued or running.
+    void count_cancelled(cancel_reason reason);
+    // A worker's renderer destroyed and created anew (a lost context, a failed canary).
+    void count_worker_restart();
+    // One canary render (app_state.hpp): it matched the expected pixels or not.
+    void count_canary(bool passed);
 
     // The whole exposition, for the gauges given.
     std::string exposition(const metrics_gauges& gauges) const;
@@ -65,6 +77,12 @@ private:
     std::uint64_t jobs_done_ = 0;
     std::uint64_t jobs_failed_ = 0;
     std::uint64_t jobs_rejected_ = 0;
+    std::uint64_t jobs_cancelled_disconnect_ = 0;
+    std::uint64_t jobs_cancelled_deleted_ = 0;
+    std::uint64_t jobs_deadline_exceeded_ = 0;
+    std::uint64_t worker_restarts_ = 0;
+    std::uint64_t canaries_passed_ = 0;
+    std::uint64_t canaries_failed_ = 0;
     std::uint64_t program_cache_hits_ = 0;
     std::uint64_t program_cache_misses_ = 0;
     histogram queue_wait_;

@@ -3,9 +3,11 @@
 #include <halfway/protocol/error_code.hpp>
 #include <halfway/protocol/scene.hpp>
 #include <halfway/renderer/encode.hpp>
+#include <halfway/server/job_ticket.hpp>
 
 #include <chrono>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,8 +34,12 @@ struct render_job {
     protocol::scene scene;
     renderer::image_format format = renderer::image_format::png;
     std::chrono::steady_clock::time_point enqueued;
-    // Called exactly once, on the worker thread that ran the job. It must not block and must
-    // not touch the session directly: it posts the outcome onto the session's strand.
+    // Shared with whoever waits for the job (a session, the job store): how it ends is decided
+    // there (job_ticket.hpp). Never null.
+    std::shared_ptr<job_ticket> ticket;
+    // Called at most once, on the worker thread, and only when the worker decided the job's
+    // end (done, failed, or deadline_exceeded found by the worker). It must not block and must
+    // not touch a session directly: it posts the outcome onto the session's strand.
     std::function<void(job_outcome)> complete;
 };
 

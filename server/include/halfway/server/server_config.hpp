@@ -16,12 +16,17 @@ struct server_config {
     std::string egl_device = "auto";
     protocol::limits limits; // queue_capacity and max_body_bytes among them
 
-    std::uint32_t max_header_bytes = 16 * 1024;       // 431 past it
-    std::chrono::milliseconds header_timeout{10'000}; // first request: until its headers are in
-    std::chrono::milliseconds idle_timeout{30'000};   // keep-alive: until the next headers are in
-    std::chrono::milliseconds body_timeout{30'000};   // reading the body once headers are in
-    std::chrono::milliseconds write_timeout{30'000};  // writing one response
-    std::chrono::milliseconds drain_timeout{30'000};  // SIGTERM: queued and running jobs
+    std::uint32_t max_header_bytes = 16 * 1024;        // 431 past it
+    std::chrono::milliseconds header_timeout{10'000};  // first request: until its headers are in
+    std::chrono::milliseconds idle_timeout{30'000};    // keep-alive: until the next headers are in
+    std::chrono::milliseconds body_timeout{30'000};    // reading the body once headers are in
+    std::chrono::milliseconds write_timeout{30'000};   // writing one response
+    std::chrono::milliseconds drain_timeout{30'000};   // SIGTERM: queued and running jobs
+    std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
+
+    // Testing aids for the worker replacement and readiness paths (worker_options); 0 = off.
+    std::uint32_t inject_context_loss_every = 0;
+    std::uint32_t inject_canary_failures = 0;
 
     // --static: the web front-end's folder, canonical (every symlink resolved); empty: none,
     // and "/" is 404.

@@ -15,15 +15,18 @@ namespace halfway::server {
 // One HTTP/1.1 connection, in the style of Beast's async server examples.
 //
 // Lifetime: the session owns itself through shared_from_this. Every pending operation's handler
-// holds a shared_ptr, and so does a queued render job's completion callback, so the session
-// lives exactly as long as a read, a write or one of its jobs is pending, and no longer.
+// holds a shared_ptr, so the session lives exactly as long as a read, a write or a timer is
+// pending, and no longer. A queued render job holds it only weakly: while the job waits, the
+// deadline timer and a read that watches for the client going away hold the session, and once
+// the client is gone nothing does, so a job that finishes late finds no session and is dropped.
 //
 // Threading: the socket was accepted onto its own strand (make_strand in the listener), so every
 // handler of this session runs on that strand and the members need no lock. A render worker
 // never touches the session: it posts the outcome onto the strand (on_render_done).
 //
-// One request at a time: the next request is read only once the answer to this one is
-// written, so there is no pipelining and at most one response_ exists.
+// One request at a time: the next request is parsed only once the answer to this one is
+// written, so there is at most one response_. Bytes of a pipelined next request that arrive
+// while a render waits are kept in buffer_ for the parser.
 class session : public std::enable_shared_from_this<session> {
 public:
     session(tcp::socket&& socket, std::shared_ptr<app_state> state);
@@ -37,9 +40,30 @@ private:
     void on_read_body(beast::error_code ec, std::size_t bytes);
 
     void handle_request();
+    // What POST /v1/render and POST /v1/jobs both check before anything is queued: the media
+    // types, the deadline header and the scene. On a fault it has answered and returns nullopt.
+    struct render_request {
+        protocol::scene scene;
+        renderer::image_format format = renderer::image_format::png;
+        std::string etag;
+        std::chrono::milliseconds deadline{0};
+    };
+    std::optional<render_request>
+    accept_render_request(const http::request<http::string_body>& request);
     void handle_render(const http::request<http::string_body>& request);
-    void on_render_done(job_outcome outcome, const std::string& etag,
-                        renderer::image_format format);
+    void on_render_done(job_outcome outcome, const std::shared_ptr<job_ticket>& ticket);
+    void on_render_deadline(beast::error_code ec);
+    // Answers the pending render (its outcome or a 504), once the watch read has stopped.
+    void finish_render(response answer);
+    // While a render waits: a read that learns of the client going away (end of stream, reset)
+    // and keeps whatever a pipelining client sends for the parser.
+    void do_watch();
+    void on_watch(beast::error_code ec, std::size_t bytes);
+    void handle_jobs_post(const http::request<http::string_body>& request);
+    void handle_job(std::string_view id, bool image,
+                    const http::request<http::string_body>& request);
+    // 503 queue_full (with Retry-After) for a job the queue refused.
+    void send_queue_refused();
     void answer_get(std::string_view path, const http::request<http::string_body>& request);
     // A file of --static, or 404.
     void answer_static(const http::request<http::string_body>& request);
@@ -79,6 +103,16 @@ private:
     unsigned version_ = 11;
     std::chrono::steady_clock::time_point started_;
     std::optional<in_flight_token> in_flight_;
+
+    // The /v1/render job this session waits for; null when none.
+    std::shared_ptr<job_ticket> render_ticket_;
+    std::string render_etag_;
+    renderer::image_format render_format_ = renderer::image_format::png;
+    std::chrono::milliseconds render_deadline_{0};
+    net::steady_timer deadline_timer_;
+    bool watching_ = false;
+    // An answer that waits for the watch read to return from its cancel before it is written.
+    std::optional<response> parked_answer_;
     std::array<char, 4096> discard_{};
 };
 

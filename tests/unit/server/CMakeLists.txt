@@ -1,0 +1,10 @@
+# The daemon's parts that need neither a socket nor a GL context: job tickets, the queue, the
+# job store's retention, Accept negotiation, the canary's pixel check.
+halfway_add_gtest(server_test TIER unit
+    SOURCES
+        canary_check_test.cpp
+        http_negotiation_test.cpp
+        job_queue_test.cpp
+        job_store_test.cpp
+        job_ticket_test.cpp
+    LIBS halfway::server)

@@ -1,0 +1,31 @@
+#include <halfway/server/http_negotiation.hpp>
+
+#include <gtest/gtest.h>
+
+namespace halfway::server {
+namespace {
+
+using renderer::image_format;
+
+TEST(Negotiation, PicksTheBestSupportedType) {
+    EXPECT_EQ(negotiate_format(""), image_format::png);
+    EXPECT_EQ(negotiate_format("*/*"), image_format::png);
+    EXPECT_EQ(negotiate_format("image/tiff, */*;q=0.5"), image_format::tiff);
+    EXPECT_EQ(negotiate_format("image/png;q=0.2, image/x-exr"), image_format::exr);
+    EXPECT_EQ(negotiate_format("image/*, image/png;q=0"), image_format::exr);
+    EXPECT_FALSE(negotiate_format("text/html"));
+    EXPECT_FALSE(negotiate_format("image/png;q=0"));
+}
+
+TEST(Negotiation, AcceptsJudgesAStoredFormat) {
+    EXPECT_TRUE(accepts("", image_format::tiff));
+    EXPECT_TRUE(accepts("image/*", image_format::exr));
+    EXPECT_TRUE(accepts("image/png, image/tiff;q=0.1", image_format::tiff));
+    EXPECT_FALSE(accepts("image/png", image_format::tiff));
+    EXPECT_FALSE(accepts("*/*, image/x-exr;q=0", image_format::exr));
+    EXPECT_TRUE(accepts("*/*, image/x-exr;q=0", image_format::png));
+    EXPECT_FALSE(accepts("text/plain", image_format::png));
+}
+
+} // namespace
+} // namespace halfway::server
