@@ -82,8 +82,12 @@ test)
     ctest --test-dir build --output-on-failure --parallel "$jobs"
     log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer"
     build build-asan -DHALFWAY_WERROR=ON -DHALFWAY_SANITIZE=ON
-    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
-        ctest --test-dir build-asan --output-on-failure --parallel "$jobs" -L unit
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
+    ctest --test-dir build-asan --output-on-failure --parallel "$jobs" -L unit
+    # The daemon's sessions, timers, tickets and workers race by design: its black-box test
+    # against the sanitizer build is where a use-after-free or a leak there would show.
+    log "the daemon's integration test under the sanitizers"
+    ctest --test-dir build-asan --output-on-failure -R '^daemon$'
     ;;
 *)
     echo "usage: $0 serve|test" >&2

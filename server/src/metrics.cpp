@@ -68,9 +68,13 @@ void metrics_registry::count_rejected() {
     ++jobs_rejected_;
 }
 
+void metrics_registry::observe_queue_wait(double ms) {
+    const std::lock_guard lock(mutex_);
+    queue_wait_.observe(ms);
+}
+
 void metrics_registry::count_finished(const job_outcome& outcome) {
     const std::lock_guard lock(mutex_);
-    queue_wait_.observe(outcome.queue_ms);
     if (outcome.error == protocol::error_code::deadline_exceeded) {
         ++jobs_deadline_exceeded_;
     } else if (outcome.error) {

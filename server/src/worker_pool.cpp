@@ -166,6 +166,7 @@ void worker_pool::run(unsigned index) {
         const double queue_ms = milliseconds_since(job.enqueued);
         if (clock::now() >= job.ticket->deadline()) {
             if (job.ticket->try_finish(job_phase::deadline_exceeded)) {
+                metrics_.observe_queue_wait(queue_ms);
                 auto outcome = deadline_outcome(job, queue_ms, false);
                 metrics_.count_finished(outcome);
                 job.complete(std::move(outcome));
@@ -175,6 +176,7 @@ void worker_pool::run(unsigned index) {
         if (!job.ticket->try_start()) {
             continue; // ended while it waited: whoever ended it has answered
         }
+        metrics_.observe_queue_wait(queue_ms);
         ++busy_;
         job_outcome outcome;
         outcome.queue_ms = queue_ms;

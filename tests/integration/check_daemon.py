@@ -158,6 +158,75 @@ def raw_exchange(daemon, data, read_until_close=True, timeout=30):
         return b"".join(chunks)
 
 
+JOB_ID = re.compile(r"[0-9a-f]{32}")
+
+
+def post_job(daemon, scene_text, headers=None):
+    """POST /v1/jobs; returns (status, headers, parsed JSON body or {})."""
+    all_headers = {"Content-Type": "application/json"}
+    all_headers.update(headers or {})
+    status, answer_headers, body = daemon.request("POST", "/v1/jobs", scene_text.encode(),
+                                                  all_headers)
+    try:
+        document = json.loads(body)
+    except ValueError:
+        document = {}
+    return status, answer_headers, document
+
+
+def wait_for_job(daemon, job_id, timeout=60):
+    """Polls GET /v1/jobs/{id} until the job has ended; returns its last status document."""
+    deadline = time.monotonic() + timeout
+    document = {}
+    while time.monotonic() < deadline:
+        status, _, body = daemon.request("GET", f"/v1/jobs/{job_id}")
+        if status != 200:
+            return {"http_status": status}
+        document = json.loads(body)
+        if document.get("status") not in ("queued", "running"):
+            return document
+        time.sleep(0.02)
+    return document
+
+
+def wait_until(predicate, timeout=30, interval=0.02):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return predicate()
+
+
+def slow_scene(slices=1024, stacks=1000):
+    """About 2 s on llvmpipe on 2 cores: 2 M triangles at 2048 x 2048 with 4 samples."""
+    scene = json.loads(scene_with(2048, 2048, 4))
+    scene["objects"][0]["mesh"]["sphere"] = {"slices": slices, "stacks": stacks}
+    return json.dumps(scene)
+
+
+def in_background(function, *args):
+    """Runs function(*args) on a thread; returns (thread, result list of one)."""
+    result = [None]
+
+    def run():
+        try:
+            result[0] = function(*args)
+        except Exception as error:  # noqa: BLE001 - reported by whoever reads the result
+            result[0] = (None, {}, str(error).encode())
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    return thread, result
+
+
+def busy_workers(daemon):
+    status, _, body = daemon.request("GET", "/readyz")
+    if status == 200:
+        return json.loads(body)["report"]["busy_workers"]
+    return None
+
+
 def check_concurrent(daemon, halfway, scratch, count, what):
     """Concurrent clients, each with its own scene, each gets its own image."""
     scenes = [scene_with(96 + 16 * i, 80, 1, 0.2 + 0.15 * i) for i in range(count)]
@@ -276,8 +345,15 @@ def check_metrics(daemon, default_scene):
     check(moved("halfway_cache_hits_total", cache="program") == renders,
           "metrics: the default scene's program was cached already")
     check_histograms(after, "metrics")
-    for gauge in ("halfway_queue_depth", "halfway_busy_workers", "halfway_result_store_bytes"):
+    for status in ("cancelled", "deadline_exceeded"):
+        check(moved("halfway_jobs_total", status=status) == 0, f"metrics: no job {status}")
+    for gauge in ("halfway_queue_depth", "halfway_busy_workers", "halfway_result_store_bytes",
+                  "halfway_stored_jobs", "halfway_worker_restarts_total"):
         check((gauge, ()) in after and after[(gauge, ())] == 0, f"metrics: gauge {gauge} is 0")
+    check(metric(after, "halfway_ready_workers") == 1, "metrics: 1 ready worker")
+    check(metric(after, "halfway_canary_renders_total", result="pass") >= 1 and
+          metric(after, "halfway_canary_renders_total", result="fail") == 0,
+          "metrics: the start-up canary passed")
     status, headers, body = daemon.request("POST", "/metrics", b"")
     problem(status, headers, body, 405, "method_not_allowed", "POST /metrics")
     check(headers.get("allow") == "GET, HEAD", "/metrics 405 Allow: GET, HEAD")
@@ -293,21 +369,28 @@ def check_openapi(daemon, default_scene):
     document = json.loads(body)
     check(document.get("openapi") == "3.1.0", "openapi: version 3.1.0", document.get("openapi"))
     paths = document.get("paths", {})
-    served = {"/v1/render", "/healthz", "/readyz", "/v1/info", "/v1/openapi.json",
-              "/v1/scene.schema.json", "/v1/default-scene.json", "/metrics"}
+    served = {"/v1/render", "/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/image", "/healthz",
+              "/readyz", "/v1/info", "/v1/openapi.json", "/v1/scene.schema.json",
+              "/v1/default-scene.json", "/metrics"}
     check(set(paths) == served, "openapi: documents exactly the served routes",
           sorted(set(paths) ^ served))
+    # A real job for the templated paths, done before they are probed.
+    job_id = post_job(daemon, default_scene)[2].get("id", "0" * 32)
+    wait_for_job(daemon, job_id)
     for path, operations in paths.items():
+        concrete = path.replace("{id}", job_id)
         methods = {method.upper() for method in operations}
-        status, headers, _ = daemon.request("DELETE", path)
+        status, headers, _ = daemon.request("PATCH", concrete)
         allow = {m.strip() for m in headers.get("allow", "").split(",") if m.strip()}
         check(status == 405 and allow == methods, f"openapi: {path} Allow is {sorted(methods)}",
               f"{status} {sorted(allow)}")
-        for method, operation in operations.items():
+        for method in sorted(operations, key=lambda m: m == "delete"):
+            operation = operations[method]
             if method == "post":
-                status = daemon.render(default_scene)[0]
+                status = daemon.request("POST", concrete, default_scene.encode(),
+                                        {"Content-Type": "application/json"})[0]
             else:
-                status = daemon.request(method.upper(), path)[0]
+                status = daemon.request(method.upper(), concrete)[0]
             check(str(status) in operation.get("responses", {}),
                   f"openapi: {method.upper()} {path} answers a documented status", status)
         for operation in operations.values():
@@ -604,6 +687,327 @@ def check_queue_full_and_drain(binary):
         daemon.stop()
 
 
+def check_jobs(binary, halfway, default_scene, scratch):
+    """POST /v1/jobs, GET its status and image, 409 before, DELETE, 404 after, 405s."""
+    daemon = Daemon(binary, "--workers=1")
+    try:
+        expected = offline_render(halfway, default_scene, scratch, "job-default")
+        render_etag = daemon.render(default_scene)[1].get("etag")
+        status, headers, document = post_job(daemon, default_scene)
+        check(status == 202, "jobs: POST /v1/jobs 202", status)
+        job_id = document.get("id", "")
+        check(JOB_ID.fullmatch(job_id) is not None, "jobs: id is 32 hex digits", job_id)
+        check(headers.get("location") == f"/v1/jobs/{job_id}", "jobs: Location is the job",
+              headers.get("location"))
+        check(document.get("status") == "queued", "jobs: 202 body says queued", document)
+        finished = wait_for_job(daemon, job_id)
+        check(finished.get("status") == "done", "jobs: the job ends done", finished)
+        for field in ("queue_ms", "render_ms", "encode_ms"):
+            check(isinstance(finished.get(field), (int, float)) and finished[field] >= 0,
+                  f"jobs: status has {field}", finished.get(field))
+        check(finished.get("media_type") == "image/png" and
+              finished.get("image") == f"/v1/jobs/{job_id}/image", "jobs: media type and link",
+              finished)
+        check("error" not in finished, "jobs: no error on a done job")
+        status, headers, body = daemon.request("GET", f"/v1/jobs/{job_id}/image")
+        check(status == 200 and body == expected, "jobs: the image is what halfway render writes",
+              status)
+        check(headers.get("content-type") == "image/png" and
+              headers.get("content-length") == str(len(expected)), "jobs: image headers")
+        check(headers.get("etag") == render_etag, "jobs: the ETag of /v1/render for the scene",
+              f"{headers.get('etag')} {render_etag}")
+        check(re.fullmatch(r"queue;dur=[\d.]+, render;dur=[\d.]+, encode;dur=[\d.]+",
+                           headers.get("server-timing", "")) is not None,
+              "jobs: image carries Server-Timing", headers.get("server-timing"))
+        status, headers, body = daemon.request("GET", f"/v1/jobs/{job_id}/image",
+                                               headers={"If-None-Match": render_etag})
+        check(status == 304 and body == b"", "jobs: If-None-Match on the image is 304", status)
+        status, headers, body = daemon.request("HEAD", f"/v1/jobs/{job_id}/image")
+        check(status == 200 and body == b"" and headers.get("content-length") == str(len(expected)),
+              "jobs: HEAD image", status)
+        problem(*daemon.request("GET", f"/v1/jobs/{job_id}/image",
+                                headers={"Accept": "image/tiff"}),
+                406, "not_acceptable", "jobs: an Accept that refuses the job's PNG")
+        status, headers, body = daemon.request("HEAD", f"/v1/jobs/{job_id}")
+        check(status == 200 and body == b"", "jobs: HEAD status", status)
+
+        # The format comes from the POST's Accept.
+        status, _, document = post_job(daemon, default_scene, {"Accept": "image/x-exr"})
+        exr = wait_for_job(daemon, document.get("id", ""))
+        check(exr.get("media_type") == "image/x-exr", "jobs: Accept at POST picks EXR", exr)
+        status, headers, body = daemon.request("GET", f"/v1/jobs/{document.get('id')}/image")
+        check(status == 200 and headers.get("content-type") == "image/x-exr" and
+              body[:4] == b"\x76\x2f\x31\x01", "jobs: the EXR image", status)
+
+        # 409 while the job waits; DELETE of a queued job: cancelled, never rendered, 404 image.
+        before = scrape(daemon, "jobs before cancel")
+        slow_id = post_job(daemon, slow_scene())[2].get("id", "")
+        queued_id = post_job(daemon, default_scene)[2].get("id", "")
+        status, headers, body = daemon.request("GET", f"/v1/jobs/{queued_id}/image")
+        problem(status, headers, body, 409, "not_ready", "jobs: image before done")
+        check(headers.get("retry-after", "").isdigit(), "jobs: 409 carries Retry-After")
+        check(json.loads(daemon.request("GET", f"/v1/jobs/{queued_id}")[2])["status"] == "queued",
+              "jobs: status queued behind a slow job")
+        check(wait_until(lambda: json.loads(daemon.request("GET", f"/v1/jobs/{slow_id}")[2])
+                         ["status"] == "running", 10), "jobs: the slow job is running")
+        status, headers, body = daemon.request("DELETE", f"/v1/jobs/{queued_id}")
+        check(status == 204 and body == b"", "jobs: DELETE a queued job 204", status)
+        check(json.loads(daemon.request("GET", f"/v1/jobs/{queued_id}")[2])["status"] ==
+              "cancelled", "jobs: a deleted queued job says cancelled")
+        problem(*daemon.request("GET", f"/v1/jobs/{queued_id}/image"), 404, "not_found",
+                "jobs: a cancelled job has no image")
+        # DELETE of the running job: its result is discarded when it comes.
+        check(daemon.request("DELETE", f"/v1/jobs/{slow_id}")[0] == 204,
+              "jobs: DELETE a running job 204")
+        check(wait_until(lambda: busy_workers(daemon) == 0, 30), "jobs: the worker is free again")
+        check(json.loads(daemon.request("GET", f"/v1/jobs/{slow_id}")[2])["status"] ==
+              "cancelled", "jobs: a deleted running job stays cancelled after its render ends")
+        after = scrape(daemon, "jobs after cancel")
+
+        def moved(name, **labels):
+            return metric(after, name, **labels) - metric(before, name, **labels)
+
+        check(moved("halfway_jobs_cancelled_total", reason="delete") == 2,
+              "jobs: metrics count both DELETEs", moved("halfway_jobs_cancelled_total",
+                                                        reason="delete"))
+        check(moved("halfway_render_ms_count") == 0 and
+              moved("halfway_jobs_total", status="done") == 0,
+              "jobs: neither cancelled job counts as rendered", moved("halfway_render_ms_count"))
+        check(moved("halfway_queue_wait_ms_count") == 1,
+              "jobs: only the running job was taken by the worker")
+
+        # Ended jobs: DELETE removes them; unknown ids are 404.
+        check(daemon.request("DELETE", f"/v1/jobs/{job_id}")[0] == 204, "jobs: DELETE a done job")
+        problem(*daemon.request("GET", f"/v1/jobs/{job_id}"), 404, "not_found",
+                "jobs: a deleted job is gone")
+        problem(*daemon.request("DELETE", f"/v1/jobs/{job_id}"), 404, "not_found",
+                "jobs: DELETE twice")
+        for path in ("/v1/jobs/" + "0" * 32, "/v1/jobs/" + "0" * 32 + "/image", "/v1/jobs/x/y",
+                     "/v1/jobs/"):
+            problem(*daemon.request("GET", path), 404, "not_found", f"jobs: GET {path}")
+        for method, path, allow in (("GET", "/v1/jobs", "POST"),
+                                    ("PUT", f"/v1/jobs/{queued_id}", "GET, HEAD, DELETE"),
+                                    ("POST", f"/v1/jobs/{queued_id}/image", "GET, HEAD")):
+            status, headers, body = daemon.request(method, path, b"")
+            problem(status, headers, body, 405, "method_not_allowed", f"jobs: {method} {path}")
+            check(headers.get("allow") == allow, f"jobs: {method} {path} Allow: {allow}",
+                  headers.get("allow"))
+
+        # Bad requests create no job.
+        stored = metric(scrape(daemon, "jobs stored"), "halfway_stored_jobs")
+        status, headers, body = daemon.request(
+            "POST", "/v1/jobs", b'{"objects": [{"mesh": {"sphere": {"radius": -1}}}]}',
+            {"Content-Type": "application/json"})
+        document = problem(status, headers, body, 400, "invalid_value", "jobs: invalid scene")
+        check(document.get("pointer") == "/objects/0/mesh/sphere/radius", "jobs: 400 pointer",
+              document.get("pointer"))
+        problem(*daemon.request("POST", "/v1/jobs", default_scene.encode(),
+                                {"Content-Type": "text/plain"}),
+                415, "unsupported_media_type", "jobs: 415")
+        problem(*daemon.request("POST", "/v1/jobs", default_scene.encode(),
+                                {"Content-Type": "application/json", "Accept": "image/gif"}),
+                406, "not_acceptable", "jobs: 406")
+        check(metric(scrape(daemon, "jobs stored after"), "halfway_stored_jobs") == stored,
+              "jobs: refused requests store nothing")
+
+        # A job past its deadline fails with deadline_exceeded; its image is 504.
+        late_id = post_job(daemon, slow_scene(), {"Halfway-Deadline-Ms": "300"})[2].get("id", "")
+        late = wait_for_job(daemon, late_id)
+        check(late.get("status") == "failed" and
+              late.get("error", {}).get("code") == "deadline_exceeded",
+              "jobs: a job past its deadline failed with deadline_exceeded", late)
+        problem(*daemon.request("GET", f"/v1/jobs/{late_id}/image"), 504, "deadline_exceeded",
+                "jobs: the image of a job past its deadline")
+    finally:
+        check(daemon.stop() == 0, "jobs daemon exits 0 on SIGTERM")
+        if failed:
+            print("--- halfwayd stderr (jobs) ---\n" + daemon.stderr()[-3000:])
+
+
+def check_retention(binary, halfway, scratch):
+    """Results go after result_retention_s, and past result_retention_bytes by LRU."""
+    daemon = Daemon(binary, "--workers=1", "--result-retention-s=2")
+    try:
+        scene = scene_with(64, 64)
+        job_id = post_job(daemon, scene)[2].get("id", "")
+        check(wait_for_job(daemon, job_id).get("status") == "done", "retention: job done")
+        ended = time.monotonic()
+        check(daemon.request("GET", f"/v1/jobs/{job_id}/image")[0] == 200,
+              "retention: the image is there at first")
+        # Reading it does not keep it: still 404 two seconds after it ended.
+        while time.monotonic() < ended + 1.5:
+            daemon.request("GET", f"/v1/jobs/{job_id}")
+            time.sleep(0.1)
+        check(wait_until(lambda: daemon.request("GET", f"/v1/jobs/{job_id}")[0] == 404, 3),
+              "retention: 404 after result_retention_s")
+        check(metric(scrape(daemon, "retention time"), "halfway_result_store_bytes") == 0,
+              "retention: the store is empty again")
+    finally:
+        daemon.stop()
+
+    scenes = [scene_with(48 + 8 * i, 40, 1, 0.3 + 0.2 * i) for i in range(3)]
+    sizes = [len(offline_render(halfway, s, scratch, f"r{i}")) for i, s in enumerate(scenes)]
+    overhead = 512  # job_store::record_overhead_bytes
+    budget = sizes[0] + sizes[2] + 2 * overhead + min(sizes) // 2
+    daemon = Daemon(binary, "--workers=1", f"--result-retention-bytes={budget}")
+    try:
+        ids = []
+        for scene in scenes[:2]:
+            ids.append(post_job(daemon, scene)[2].get("id", ""))
+            wait_for_job(daemon, ids[-1])
+        check(daemon.request("GET", f"/v1/jobs/{ids[0]}/image")[0] == 200,
+              "retention: read the first result")
+        ids.append(post_job(daemon, scenes[2])[2].get("id", ""))
+        check(wait_for_job(daemon, ids[2]).get("status") == "done", "retention: third job done")
+        statuses = [daemon.request("GET", f"/v1/jobs/{i}/image")[0] for i in ids]
+        check(statuses == [200, 404, 200],
+              "retention: over the byte budget the least recently read result went", statuses)
+        store = metric(scrape(daemon, "retention bytes"), "halfway_result_store_bytes")
+        check(store == sizes[0] + sizes[2] + 2 * overhead,
+              "retention: result_store_bytes is the images kept plus their overhead",
+              f"{store} vs {sizes}")
+        # An image larger than the whole budget fails with too_large rather than vanishing.
+        big = post_job(daemon, scene_with(512, 512, 1))[2].get("id", "")
+        document = wait_for_job(daemon, big)
+        if len(offline_render(halfway, scene_with(512, 512, 1), scratch, "big")) > budget:
+            check(document.get("status") == "failed" and
+                  document.get("error", {}).get("code") == "too_large",
+                  "retention: an image past the whole budget fails with too_large", document)
+            problem(*daemon.request("GET", f"/v1/jobs/{big}/image"), 413, "too_large",
+                    "retention: its image is 413")
+        else:
+            check(False, "retention: the big scene must be larger than the budget")
+    finally:
+        daemon.stop()
+
+
+def check_deadlines_and_disconnect(binary, halfway, default_scene, scratch):
+    """504 at the deadline (queued, and while rendering); a client that goes away cancels."""
+    daemon = Daemon(binary, "--workers=1", "--queue-capacity=1")
+    try:
+        for value in ("0", "abc", "-5", "1.5", "30001", "99999999999999999999"):
+            problem(*daemon.render(default_scene, {"Halfway-Deadline-Ms": value}), 400,
+                    "invalid_value", f"deadline header {value!r}")
+        check(daemon.render(default_scene, {"Halfway-Deadline-Ms": "30000"})[0] == 200,
+              "deadline header at the limit renders")
+
+        before = scrape(daemon, "deadline before")
+        # While rendering: the answer comes at the deadline, not when the render ends.
+        started = time.monotonic()
+        status, headers, body = daemon.render(slow_scene(), {"Halfway-Deadline-Ms": "400"})
+        elapsed = time.monotonic() - started
+        problem(status, headers, body, 504, "deadline_exceeded", "deadline while rendering")
+        check(0.35 < elapsed < 1.5, "deadline while rendering: answered at the deadline",
+              f"{elapsed:.3f} s")
+        check(wait_until(lambda: busy_workers(daemon) == 0, 30), "deadline: the worker ends")
+
+        # While queued behind a slow render.
+        thread, slow_result = in_background(daemon.render, slow_scene())
+        check(wait_until(lambda: busy_workers(daemon) == 1, 10), "deadline: slow job running")
+        started = time.monotonic()
+        status, headers, body = daemon.render(default_scene, {"Halfway-Deadline-Ms": "300"})
+        elapsed = time.monotonic() - started
+        problem(status, headers, body, 504, "deadline_exceeded", "deadline while queued")
+        check(0.25 < elapsed < 1.2, "deadline while queued: answered at the deadline",
+              f"{elapsed:.3f} s")
+
+        # A client that goes away while queued: its job is cancelled and frees its slot (the
+        # queue holds 1), so the next client is queued rather than refused.
+        body = default_scene.encode()
+        with socket.create_connection((daemon.host, daemon.port), timeout=10) as sock:
+            sock.sendall(b"POST /v1/render HTTP/1.1\r\nHost: x\r\n"
+                         b"Content-Type: application/json\r\n" +
+                         f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
+            check(wait_until(lambda: metric(scrape(daemon, "queued"), "halfway_queue_depth") == 1,
+                             5), "disconnect: the job is queued")
+        check(wait_until(lambda: metric(scrape(daemon, "cancel"), "halfway_jobs_cancelled_total",
+                                        reason="disconnect") == 1, 5),
+              "disconnect: /metrics counts the cancel")
+        check(metric(scrape(daemon, "after cancel"), "halfway_queue_depth") == 0,
+              "disconnect: the cancelled job left the queue")
+        expected = offline_render(halfway, default_scene, scratch, "after-cancel")
+        status, _, image = daemon.render(default_scene)
+        check(status == 200 and image == expected,
+              "disconnect: the next client takes the freed slot and gets its image", status)
+        thread.join(60)
+        check(slow_result[0] is not None and slow_result[0][0] == 200,
+              "deadline: the slow render itself still answers 200")
+        after = scrape(daemon, "deadline after")
+
+        def moved(name, **labels):
+            return metric(after, name, **labels) - metric(before, name, **labels)
+
+        check(moved("halfway_jobs_total", status="deadline_exceeded") == 2,
+              "deadline: metrics count two deadline_exceeded jobs",
+              moved("halfway_jobs_total", status="deadline_exceeded"))
+        check(moved("halfway_jobs_total", status="cancelled") == 1,
+              "disconnect: one cancelled job in jobs_total")
+        check(moved("halfway_jobs_total", status="done") == 2,
+              "deadline: only the slow render and the last one are done",
+              moved("halfway_jobs_total", status="done"))
+        check(moved("halfway_http_requests_total", route="/v1/render", code="504") == 2,
+              "deadline: two 504s counted")
+        check("client went away: job cancelled" in daemon.stderr(),
+              "disconnect: the log says the client went away")
+    finally:
+        check(daemon.stop() == 0, "deadline daemon exits 0 on SIGTERM")
+        if failed:
+            print("--- halfwayd stderr (deadline) ---\n" + daemon.stderr()[-3000:])
+
+
+def check_canary_and_restart(binary, halfway, default_scene, scratch):
+    """A lost context is replaced; a failing canary takes readiness away until it passes."""
+    expected = offline_render(halfway, default_scene, scratch, "restart")
+    daemon = Daemon(binary, "--workers=1", "--inject-context-loss-every=2")
+    try:
+        first = daemon.render(default_scene)
+        second = daemon.render(default_scene)
+        third = daemon.render(default_scene)
+        check(first[0] == 200 and first[2] == expected, "restart: job 1 renders")
+        document = problem(*second, 500, "render_failed", "restart: job 2 hits the lost context")
+        check("lost" in document.get("detail", ""), "restart: the detail says the context was lost",
+              document.get("detail"))
+        check(third[0] == 200 and third[2] == expected,
+              "restart: job 3 renders on the replaced context, the same bytes")
+        check(daemon.request("GET", "/readyz")[0] == 200, "restart: ready again")
+        samples = scrape(daemon, "restart")
+        check(metric(samples, "halfway_worker_restarts_total") == 1, "restart: one restart counted",
+              metric(samples, "halfway_worker_restarts_total"))
+        check(metric(samples, "halfway_canary_renders_total", result="pass") == 2,
+              "restart: a canary at start and one for the new context",
+              metric(samples, "halfway_canary_renders_total", result="pass"))
+        check(metric(samples, "halfway_jobs_total", status="failed") == 1, "restart: 1 failed job")
+    finally:
+        check(daemon.stop() == 0, "restart daemon exits 0")
+
+    daemon = Daemon(binary, "--workers=1", "--canary-interval-ms=700", "--inject-canary-failures=2")
+    try:
+        check(daemon.request("GET", "/readyz")[0] == 200, "canary: ready after the start canary")
+        reports = []
+
+        def not_ready():
+            status, _, body = daemon.request("GET", "/readyz")
+            if status == 503:
+                reports.append(json.loads(body))
+            return status == 503
+
+        check(wait_until(not_ready, 5, 0.01), "canary: /readyz 503 once a canary fails")
+        check(bool(reports) and '"ready_workers":0' in reports[0].get("detail", ""),
+              "canary: the report shows no ready worker", reports[:1])
+        check(wait_until(lambda: daemon.request("GET", "/readyz")[0] == 200, 5),
+              "canary: ready again once a canary passes")
+        samples = scrape(daemon, "canary")
+        check(metric(samples, "halfway_canary_renders_total", result="fail") == 2,
+              "canary: two failed canaries counted")
+        check(metric(samples, "halfway_worker_restarts_total") >= 2,
+              "canary: each failure replaced the renderer",
+              metric(samples, "halfway_worker_restarts_total"))
+        status, _, image = daemon.render(default_scene)
+        check(status == 200 and image == expected, "canary: renders after recovering")
+    finally:
+        check(daemon.stop() == 0, "canary daemon exits 0")
+
+
 def check_static(binary, default_scene, scratch):
     web = os.path.join(ROOT, "clients", "web")
     with open(os.path.join(web, "index.html"), "rb") as file:
@@ -675,6 +1079,10 @@ def main():
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-4000:])
         check_body_limit_and_workers(binary, halfway, default_scene, scratch)
         check_static(binary, default_scene, scratch)
+        check_jobs(binary, halfway, default_scene, scratch)
+        check_retention(binary, halfway, scratch)
+        check_deadlines_and_disconnect(binary, halfway, default_scene, scratch)
+        check_canary_and_restart(binary, halfway, default_scene, scratch)
     check_queue_full_and_drain(binary)
     print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if failed else 0

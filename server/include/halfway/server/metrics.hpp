@@ -45,6 +45,9 @@ public:
     void count_request(std::string_view route, unsigned code, double ms);
     // A job the queue refused (queue_full or shutting down).
     void count_rejected();
+    // A job a worker took off the queue to run, or found past its deadline there: how long
+    // it waited.
+    void observe_queue_wait(double ms);
     // A job whose end a worker decided: done, failed, or deadline_exceeded when the worker
     // found the deadline passed (before or after rendering); its timings and program cache use.
     void count_finished(const job_outcome& outcome);
