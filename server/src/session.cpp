@@ -179,16 +179,20 @@ void session::on_read_body(beast::error_code ec, std::size_t /*bytes*/) {
     handle_request();
 }
 
+void session::send_method_not_allowed(std::string_view allow) {
+    auto answer = problem_response(protocol::error_code::method_not_allowed,
+                                   method_ + " is not allowed on " + route_, version_);
+    answer.set(http::field::allow, allow);
+    send(std::move(answer));
+}
+
 void session::handle_request() {
     const auto& request = parser_->get();
     const auto method = request.method();
     if (path_ == render_path) {
         route_ = path_;
         if (method != http::verb::post) {
-            auto answer = problem_response(protocol::error_code::method_not_allowed,
-                                           method_ + " is not allowed on " + path_, version_);
-            answer.set(http::field::allow, "POST");
-            send(std::move(answer));
+            send_method_not_allowed("POST");
             return;
         }
         handle_render(request);
@@ -197,10 +201,7 @@ void session::handle_request() {
     if (path_ == jobs_path) {
         route_ = path_;
         if (method != http::verb::post) {
-            auto answer = problem_response(protocol::error_code::method_not_allowed,
-                                           method_ + " is not allowed on " + path_, version_);
-            answer.set(http::field::allow, "POST");
-            send(std::move(answer));
+            send_method_not_allowed("POST");
             return;
         }
         handle_jobs_post(request);
@@ -220,10 +221,7 @@ void session::handle_request() {
             const bool allowed = method == http::verb::get || method == http::verb::head ||
                                  (!image && method == http::verb::delete_);
             if (!allowed) {
-                auto answer = problem_response(protocol::error_code::method_not_allowed,
-                                               method_ + " is not allowed on " + route_, version_);
-                answer.set(http::field::allow, image ? "GET, HEAD" : "GET, HEAD, DELETE");
-                send(std::move(answer));
+                send_method_not_allowed(image ? "GET, HEAD" : "GET, HEAD, DELETE");
                 return;
             }
             handle_job(id, image, request);
@@ -233,10 +231,7 @@ void session::handle_request() {
     if (std::find(get_paths.begin(), get_paths.end(), path_) != get_paths.end()) {
         route_ = path_;
         if (method != http::verb::get && method != http::verb::head) {
-            auto answer = problem_response(protocol::error_code::method_not_allowed,
-                                           method_ + " is not allowed on " + path_, version_);
-            answer.set(http::field::allow, "GET, HEAD");
-            send(std::move(answer));
+            send_method_not_allowed("GET, HEAD");
             return;
         }
         answer_get(path_, request);

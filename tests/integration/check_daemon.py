@@ -189,6 +189,12 @@ def wait_for_job(daemon, job_id, timeout=60):
     return document
 
 
+def check_job_failed(document, code, what):
+    """A job status document of a failed job whose error has `code`."""
+    check(document.get("status") == "failed" and document.get("error", {}).get("code") == code,
+          what, document)
+
+
 def wait_until(predicate, timeout=30, interval=0.02):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -812,10 +818,8 @@ def check_jobs(binary, halfway, default_scene, scratch):
 
         # A job past its deadline fails with deadline_exceeded; its image is 504.
         late_id = post_job(daemon, slow_scene(), {"Halfway-Deadline-Ms": "300"})[2].get("id", "")
-        late = wait_for_job(daemon, late_id)
-        check(late.get("status") == "failed" and
-              late.get("error", {}).get("code") == "deadline_exceeded",
-              "jobs: a job past its deadline failed with deadline_exceeded", late)
+        check_job_failed(wait_for_job(daemon, late_id), "deadline_exceeded",
+                         "jobs: a job past its deadline failed with deadline_exceeded")
         problem(*daemon.request("GET", f"/v1/jobs/{late_id}/image"), 504, "deadline_exceeded",
                 "jobs: the image of a job past its deadline")
     finally:
@@ -870,9 +874,8 @@ def check_retention(binary, halfway, scratch):
         big = post_job(daemon, scene_with(512, 512, 1))[2].get("id", "")
         document = wait_for_job(daemon, big)
         if len(offline_render(halfway, scene_with(512, 512, 1), scratch, "big")) > budget:
-            check(document.get("status") == "failed" and
-                  document.get("error", {}).get("code") == "too_large",
-                  "retention: an image past the whole budget fails with too_large", document)
+            check_job_failed(document, "too_large",
+                             "retention: an image past the whole budget fails with too_large")
             problem(*daemon.request("GET", f"/v1/jobs/{big}/image"), 413, "too_large",
                     "retention: its image is 413")
         else:

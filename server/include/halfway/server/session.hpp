@@ -40,6 +40,8 @@ private:
     void on_read_body(beast::error_code ec, std::size_t bytes);
 
     void handle_request();
+    // 405 for route_, with the methods it serves in Allow.
+    void send_method_not_allowed(std::string_view allow);
     // What POST /v1/render and POST /v1/jobs both check before anything is queued: the media
     // types, the deadline header and the scene. On a fault it has answered and returns nullopt.
     struct render_request {
