@@ -2,3 +2,9 @@
 add_executable(bench_png_encode png_encode.cpp)
 target_link_libraries(bench_png_encode PRIVATE halfway::renderer PkgConfig::OpenImageIO)
 halfway_target_defaults(bench_png_encode)
+
+# Speed against error over a sweep of tessellations, shading modes, models, samples, shininess
+# and sizes, measured against the ray-cast ground truth of tests/support (docs/accuracy.md).
+add_executable(bench_speed_vs_error speed_vs_error.cpp)
+target_link_libraries(bench_speed_vs_error PRIVATE halfway::renderer halfway_test_support)
+halfway_target_defaults(bench_speed_vs_error)

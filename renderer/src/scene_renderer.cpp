@@ -121,7 +121,7 @@ shader_variant variant_of(const protocol::scene& scene, const std::vector<eye_li
     v.shading = scene.shading;
     v.model = scene.model;
     v.orthographic = scene.view.projection == protocol::projection_kind::orthographic;
-    v.clamp_colour = !options.float_samples;
+    v.clamp_colour = options.clamp_colour.value_or(!options.float_samples);
     return v;
 }
 

@@ -22,3 +22,8 @@ halfway_add_gtest(scene_renderer_test TIER gl
 halfway_add_gtest(canary_render_test TIER gl
     SOURCES canary_render_test.cpp
     LIBS halfway::server)
+
+# Accuracy against the exact ray-cast ground truth, and the hard cases (docs/accuracy.md).
+halfway_add_gtest(accuracy_test TIER gl
+    SOURCES accuracy_test.cpp
+    LIBS halfway::renderer halfway_test_support)

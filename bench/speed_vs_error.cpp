@@ -1,0 +1,242 @@
+// Speed against error: renders a sweep of scenes and measures each against the ray-cast ground
+// truth (tests/support/reference_raycast.hpp), from float read-back so that quantization hides
+// nothing. Driven by bench/speed_vs_error.py, which adds the daemon's end-to-end times and
+// draws the plot (docs/accuracy.md).
+//
+//   build/bench/bench_speed_vs_error [--quick] [--repeats N] [--scenes DIR] > sweep.csv
+//
+// One CSV row per configuration: primitive, tessellation (slices x stacks), triangles,
+// shading, model, samples, shininess, size, the median render time (render plus read-back,
+// in the renderer, REPEATS runs, default 5), and the error statistics of image_error.hpp.
+// With --scenes each configuration's scene is also written there as JSON (its id is the
+// row's first column), for end-to-end timing through halfwayd.
+
+#include "image_error.hpp"
+#include "reference_raycast.hpp"
+
+#include <halfway/protocol/canonical.hpp>
+#include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/scene_renderer.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace {
+
+namespace protocol = halfway::protocol;
+namespace renderer = halfway::renderer;
+namespace test = halfway::test;
+
+struct configuration {
+    // "default": protocol/default_scene.json (a red light whose sum saturates the red channel
+    // near the highlight); "highlight": a white light and a material whose sum stays below 1
+    // everywhere, so that the whole highlight shows in the error.
+    std::string scene = "default";
+    std::string primitive = "sphere"; // sphere or torus
+    std::uint32_t slices = 64;
+    std::uint32_t stacks = 32;
+    std::string shading = "vertex";
+    std::string model = "blinn-phong";
+    std::uint32_t samples = 1;
+    double shininess = 100;
+    std::uint32_t size = 512;
+};
+
+// The default scene (protocol/default_scene.json) or the highlight scene with the swept fields
+// replaced; the torus is tilted towards the camera so that its hole and both sides of its tube
+// are seen.
+std::string scene_json(const configuration& c) {
+    const bool highlight = c.scene == "highlight";
+    const char* light =
+        highlight
+            ? R"("ambient": [0.1, 0.1, 0.1, 1], "diffuse": [1, 1, 1, 1], "specular": [1, 1, 1, 1])"
+            : R"("ambient": [1, 0, 0, 1], "diffuse": [1, 0, 0, 1], "specular": [1, 0, 0, 1])";
+    const char* material =
+        highlight
+            ? R"("ambient": [0.2, 0.2, 0.2, 1], "diffuse": [0.5, 0.4, 0.3, 1], "specular": [0.45, 0.45, 0.45, 1])"
+            : R"("ambient": [0.2, 0.2, 0.2, 1], "diffuse": [1, 0.8, 0, 1], "specular": [1, 1, 1, 1])";
+    char text[2048];
+    const std::string mesh =
+        c.primitive == "sphere"
+            ? "{\"sphere\": {\"radius\": 1, \"slices\": " + std::to_string(c.slices) +
+                  ", \"stacks\": " + std::to_string(c.stacks) + "}}"
+            : "{\"torus\": {\"major_radius\": 0.8, \"minor_radius\": 0.3, \"slices\": " +
+                  std::to_string(c.slices) + ", \"stacks\": " + std::to_string(c.stacks) + "}}";
+    const std::string transform =
+        c.primitive == "sphere" ? "[]" : R"([{"rotate": {"angle": 60, "axis": [1, 0, 0]}}])";
+    std::snprintf(text, sizeof text, R"({
+  "image": {"width": %u, "height": %u, "background": [0, 0, 0, 1], "samples": %u},
+  "camera": {"eye": [0, 0, 3], "at": [0, 0, 0], "up": [0, 1, 0],
+             "projection": "perspective", "fovy": 45, "near": 0.1, "far": 100},
+  "shading": "%s", "model": "%s",
+  "lights": [{"position": [1, 2, 3, 1], %s}],
+  "materials": {"gold": {%s, "shininess": %g}},
+  "objects": [{"mesh": %s, "material": "gold", "transform": %s}]
+})",
+                  c.size, c.size, c.samples, c.shading.c_str(), c.model.c_str(), light, material,
+                  c.shininess, mesh.c_str(), transform.c_str());
+    return text;
+}
+
+double median(std::vector<double> values) {
+    std::sort(values.begin(), values.end());
+    return values[values.size() / 2];
+}
+
+std::vector<configuration> sweep(bool quick) {
+    std::vector<configuration> all;
+    const std::vector<std::uint32_t> tessellations =
+        quick ? std::vector<std::uint32_t>{8, 32, 128}
+              : std::vector<std::uint32_t>{8, 16, 32, 64, 128, 256, 512, 1024};
+    // The main grid: sphere tessellation x shading x shininess, both models, at 512^2, on the
+    // scene whose highlight never saturates.
+    for (const double shininess : {5.0, 50.0, 500.0}) {
+        for (const char* model : {"blinn-phong", "phong"}) {
+            for (const char* shading : {"vertex", "fragment"}) {
+                for (const auto slices : tessellations) {
+                    configuration c;
+                    c.slices = slices;
+                    c.stacks = std::max(2u, slices / 2);
+                    c.shading = shading;
+                    c.scene = "highlight";
+                    c.model = model;
+                    c.shininess = shininess;
+                    all.push_back(c);
+                }
+            }
+        }
+    }
+    // The default scene itself (shininess 100), with and without MSAA 4.
+    for (const std::uint32_t samples : {1u, 4u}) {
+        for (const char* shading : {"vertex", "fragment"}) {
+            for (const auto slices : tessellations) {
+                configuration c;
+                c.slices = slices;
+                c.stacks = std::max(2u, slices / 2);
+                c.shading = shading;
+                c.samples = samples;
+                all.push_back(c);
+            }
+        }
+    }
+    // Image size, for the default scene's own tessellation and a fine one.
+    for (const std::uint32_t size : {256u, 1024u, 2048u}) {
+        if (quick && size > 1024) {
+            continue;
+        }
+        for (const char* shading : {"vertex", "fragment"}) {
+            for (const std::uint32_t slices : {64u, 256u}) {
+                configuration c;
+                c.slices = slices;
+                c.stacks = slices / 2;
+                c.shading = shading;
+                c.size = size;
+                all.push_back(c);
+            }
+        }
+    }
+    // Another primitive: the torus, on the highlight scene.
+    for (const char* shading : {"vertex", "fragment"}) {
+        for (const auto slices : tessellations) {
+            if (slices > 512) {
+                continue;
+            }
+            configuration c;
+            c.scene = "highlight";
+            c.primitive = "torus";
+            c.slices = slices;
+            c.stacks = std::max(3u, slices / 2);
+            c.shading = shading;
+            all.push_back(c);
+        }
+    }
+    return all;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    bool quick = false;
+    int repeats = 5;
+    std::string scenes_dir;
+    for (int i = 1; i < argc; ++i) {
+        const std::string arg = argv[i];
+        if (arg == "--quick") {
+            quick = true;
+        } else if (arg == "--repeats" && i + 1 < argc) {
+            repeats = std::max(1, std::atoi(argv[++i]));
+        } else if (arg == "--scenes" && i + 1 < argc) {
+            scenes_dir = argv[++i];
+        } else {
+            std::fprintf(stderr, "usage: %s [--quick] [--repeats N] [--scenes DIR]\n", argv[0]);
+            return 2;
+        }
+    }
+    renderer::scene_renderer scene_renderer(renderer::gl_context::create({}));
+    std::fprintf(stderr, "renderer: %s\n", scene_renderer.info().gl_renderer.c_str());
+    std::printf("id,scene,primitive,slices,stacks,triangles,shading,model,samples,shininess,size,"
+                "render_ms,shaded_pixels,rmse_levels,max_abs_levels,psnr_db,fraction_over_1,"
+                "fraction_over_4,silhouette_pixels,coverage_mismatches,non_finite\n");
+    // The truth depends on neither tessellation, shading nor samples: one per the rest.
+    std::map<std::tuple<std::string, std::string, double, std::uint32_t>, test::raycast_image>
+        truths;
+    int id = 0;
+    for (const auto& c : sweep(quick)) {
+        const std::string text = scene_json(c);
+        auto parsed = protocol::parse_scene(text);
+        if (!parsed.value) {
+            std::fprintf(stderr, "bad sweep scene:\n%s\n", text.c_str());
+            return 1;
+        }
+        if (!scenes_dir.empty()) {
+            std::ofstream(scenes_dir + "/" + std::to_string(id) + ".json") << text;
+        }
+        protocol::scene scene = *parsed.value;
+        const auto key = std::tuple{c.scene + "/" + c.primitive, c.model, c.shininess, c.size};
+        if (truths.count(key) == 0) {
+            auto truth = test::reference_raycast(scene, true);
+            if (const auto* error = std::get_if<std::string>(&truth)) {
+                std::fprintf(stderr, "ray cast: %s\n", error->c_str());
+                return 1;
+            }
+            truths.emplace(key, std::get<test::raycast_image>(std::move(truth)));
+        }
+        // Timed as the product renders it (8-bit read-back); measured from a float read-back
+        // of the same clamped colours over a transparent background, whose alpha is coverage.
+        std::vector<double> times;
+        for (int r = 0; r < repeats; ++r) {
+            auto timed = scene_renderer.render(scene);
+            if (!timed.picture) {
+                std::fprintf(stderr, "render: %s\n", timed.error.c_str());
+                return 1;
+            }
+            times.push_back(timed.timings.render_ms + timed.timings.readback_ms);
+        }
+        scene.image.background.a = 0;
+        auto measured = scene_renderer.render(scene, {.float_samples = true, .clamp_colour = true});
+        if (!measured.picture || measured.picture->channels != 4) {
+            std::fprintf(stderr, "float render: %s\n", measured.error.c_str());
+            return 1;
+        }
+        const auto stats = test::measure_error(truths.at(key), measured.picture->samples_float);
+        const auto size = protocol::drawn_size(scene.objects.front().shape);
+        std::printf(
+            "%d,%s,%s,%u,%u,%llu,%s,%s,%u,%g,%u,%.4f,%zu,%.5f,%.5f,%.3f,%.6f,%.6f,%zu,%zu,%zu\n",
+            id, c.scene.c_str(), c.primitive.c_str(), c.slices, c.stacks,
+            static_cast<unsigned long long>(size ? size->triangles : 0), c.shading.c_str(),
+            c.model.c_str(), c.samples, c.shininess, c.size, median(times), stats.shaded_pixels,
+            stats.rmse_levels, stats.max_abs_levels, stats.psnr_db, stats.fraction_over_1,
+            stats.fraction_over_4, stats.silhouette_pixels, stats.coverage_mismatches,
+            stats.non_finite_samples);
+        std::fflush(stdout);
+        ++id;
+    }
+    return 0;
+}
