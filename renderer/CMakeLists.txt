@@ -9,6 +9,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OpenImageIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
 
 add_library(halfway_renderer
+    src/auto_tessellation.cpp
     src/camera_matrices.cpp
     src/egl_platform.cpp
     src/encode.cpp

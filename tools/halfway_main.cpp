@@ -12,6 +12,7 @@
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
@@ -244,8 +245,13 @@ int render(const std::vector<std::string>& args) {
         std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
         return exit_no_context;
     }
-    const auto rendered = scene_renderer->render(
-        *parsed.value, {.float_samples = renderer::wants_float_samples(*format)});
+    protocol::scene scene = *parsed.value;
+    // "auto" slices and stacks: chosen for this scene, and said on stderr.
+    if (const auto choices = renderer::resolve_auto_tessellation(scene); !choices.empty()) {
+        std::cerr << "halfway render: auto tessellation: " << renderer::describe(choices) << "\n";
+    }
+    const auto rendered =
+        scene_renderer->render(scene, {.float_samples = renderer::wants_float_samples(*format)});
     if (!rendered.picture) {
         std::cerr << "halfway render: render failed: " << rendered.error << "\n";
         return exit_render_failed;

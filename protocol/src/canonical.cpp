@@ -68,9 +68,20 @@ json to_json(const light& l) {
 }
 
 struct mesh_to_json {
+    // "auto" stays "auto" (with its max_error): what is resolved from it belongs to the
+    // renderer, whose version is in every ETag.
+    static void tessellation(json& out, std::uint32_t slices, std::uint32_t stacks,
+                             const auto_tessellation& automatic) {
+        out["slices"] = automatic.slices ? json("auto") : json(slices);
+        out["stacks"] = automatic.stacks ? json("auto") : json(stacks);
+        if (automatic.any()) {
+            out["max_error"] = number(automatic.max_error);
+        }
+    }
     json operator()(const sphere& s) const {
-        return {
-            {"sphere", {{"radius", number(s.radius)}, {"slices", s.slices}, {"stacks", s.stacks}}}};
+        json out{{"radius", number(s.radius)}};
+        tessellation(out, s.slices, s.stacks, s.automatic);
+        return {{"sphere", out}};
     }
     json operator()(const box& b) const { return {{"box", {{"size", numbers(b.size)}}}}; }
     json operator()(const plane& p) const {
@@ -94,11 +105,10 @@ struct mesh_to_json {
                   {"cap", c.cap}}}};
     }
     json operator()(const torus& t) const {
-        return {{"torus",
-                 {{"major_radius", number(t.major_radius)},
-                  {"minor_radius", number(t.minor_radius)},
-                  {"slices", t.slices},
-                  {"stacks", t.stacks}}}};
+        json out{{"major_radius", number(t.major_radius)},
+                 {"minor_radius", number(t.minor_radius)}};
+        tessellation(out, t.slices, t.stacks, t.automatic);
+        return {{"torus", out}};
     }
     json operator()(const explicit_mesh& m) const {
         json out{{"positions", numbers(m.positions)},

@@ -342,6 +342,62 @@ private:
     output_options read_output(const json& value);
     void check_totals(const std::vector<object>& objects);
 
+    // slices or stacks of a sphere or a torus: an integer >= minimum, or "auto" (its flag set;
+    // the value stays for the caller to fill with the cap).
+    void tessellation_count(const json& object, std::string_view key, std::uint32_t& target,
+                            bool& automatic, std::uint64_t minimum) {
+        const json* value = field(object, key);
+        if (value == nullptr) {
+            return;
+        }
+        auto scope = at(key);
+        if (value->is_string()) {
+            if (value->get_ref<const std::string&>() == "auto") {
+                automatic = true;
+            } else {
+                report(error_code::wrong_type,
+                       "expected an integer or \"auto\", got " + type_name(*value));
+            }
+            return;
+        }
+        if (const auto c = count(*value, minimum)) {
+            target = *c;
+        }
+    }
+
+    // max_error beside "auto" slices or stacks, and the auto values' caps: the largest
+    // tessellation auto may choose, 1024 x 512 (or less, by halving, to stay within
+    // max_tessellation), held until the renderer resolves it.
+    void read_auto_tessellation(const json& object, std::uint32_t& slices, std::uint32_t& stacks,
+                                auto_tessellation& automatic, std::uint32_t min_slices,
+                                std::uint32_t min_stacks) {
+        optional_field(object, "max_error", automatic.max_error, [&](const json& v) {
+            return number(v, rule{[](double x) { return x > 0 && x <= 255; },
+                                  "must be > 0 and <= 255 (8-bit levels)"});
+        });
+        if (field(object, "max_error") != nullptr && !automatic.any()) {
+            report_at("max_error", error_code::invalid_value,
+                      "max_error applies only when slices or stacks is \"auto\"");
+        }
+        if (automatic.slices) {
+            slices = 1024;
+        }
+        if (automatic.stacks) {
+            stacks = automatic.slices ? 512 : std::max<std::uint32_t>(min_stacks, 2 * 256);
+        }
+        while (std::uint64_t{slices} * stacks > bounds_.max_tessellation &&
+               ((automatic.slices && slices / 2 >= min_slices) ||
+                (automatic.stacks && stacks / 2 >= min_stacks))) {
+            if (automatic.slices && slices / 2 >= min_slices) {
+                slices /= 2;
+            }
+            if (automatic.stacks && stacks / 2 >= min_stacks &&
+                std::uint64_t{slices} * stacks > bounds_.max_tessellation) {
+                stacks /= 2;
+            }
+        }
+    }
+
     template <typename Primitive>
     std::optional<mesh> checked_tessellation(Primitive p) {
         mesh shape = p;
@@ -853,10 +909,11 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
     };
     if (kind == "sphere") {
         sphere s;
-        only_known_keys(value, {"radius", "slices", "stacks"});
+        only_known_keys(value, {"radius", "slices", "stacks", "max_error"});
         optional_field(value, "radius", s.radius, radius);
-        optional_field(value, "slices", s.slices, [&](const json& v) { return count(v, 3); });
-        optional_field(value, "stacks", s.stacks, [&](const json& v) { return count(v, 2); });
+        tessellation_count(value, "slices", s.slices, s.automatic.slices, 3);
+        tessellation_count(value, "stacks", s.stacks, s.automatic.stacks, 2);
+        read_auto_tessellation(value, s.slices, s.stacks, s.automatic, 3, 2);
         return clean_since(start) ? checked_tessellation(s) : std::nullopt;
     }
     if (kind == "box") {
@@ -911,11 +968,12 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
                        : checked_tessellation(cylinder{r, h, slices, stacks, closed});
     }
     torus t;
-    only_known_keys(value, {"major_radius", "minor_radius", "slices", "stacks"});
+    only_known_keys(value, {"major_radius", "minor_radius", "slices", "stacks", "max_error"});
     optional_field(value, "major_radius", t.major_radius, radius);
     optional_field(value, "minor_radius", t.minor_radius, radius);
-    optional_field(value, "slices", t.slices, [&](const json& v) { return count(v, 3); });
-    optional_field(value, "stacks", t.stacks, [&](const json& v) { return count(v, 3); });
+    tessellation_count(value, "slices", t.slices, t.automatic.slices, 3);
+    tessellation_count(value, "stacks", t.stacks, t.automatic.stacks, 3);
+    read_auto_tessellation(value, t.slices, t.stacks, t.automatic, 3, 3);
     return clean_since(start) ? checked_tessellation(t) : std::nullopt;
 }
 

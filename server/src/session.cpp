@@ -23,6 +23,8 @@ constexpr std::string_view jobs_prefix = "/v1/jobs/";
 constexpr std::string_view image_suffix = "/image";
 // The per-request deadline, in whole milliseconds from 1 to limits.deadline_ms (the default).
 constexpr std::string_view deadline_header = "Halfway-Deadline-Ms";
+// What "auto" slices and stacks became: "objects/0=146x73;predicted=0.81;max_error=1".
+constexpr std::string_view tessellation_header = "Halfway-Tessellation";
 constexpr std::array<std::string_view, 7> get_paths{
     "/healthz", "/readyz",         "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
     "/metrics", "/v1/openapi.json"};
@@ -429,6 +431,9 @@ void session::on_render_done(job_outcome outcome, const std::shared_ptr<job_tick
     answer.set("Server-Timing", "queue;dur=" + format_ms(outcome.queue_ms) +
                                     ", render;dur=" + format_ms(outcome.render_ms) +
                                     ", encode;dur=" + format_ms(outcome.encode_ms));
+    if (!outcome.tessellation.empty()) {
+        answer.set(tessellation_header, outcome.tessellation);
+    }
     answer.body().assign(outcome.bytes.begin(), outcome.bytes.end());
     answer.prepare_payload();
     finish_render(std::move(answer));
@@ -521,6 +526,9 @@ void session::handle_job(std::string_view id, bool image,
         if (job->phase == job_phase::done) {
             status["image"] = location + std::string(image_suffix);
         }
+        if (!job->tessellation.empty()) {
+            status["tessellation"] = job->tessellation;
+        }
         if (job->error) {
             const protocol::fault fault{*job->error, std::nullopt, job->detail};
             status["error"] = protocol::problem_document(std::span(&fault, 1));
@@ -572,6 +580,9 @@ void session::handle_job(std::string_view id, bool image,
     answer.set("Server-Timing", "queue;dur=" + format_ms(job->queue_ms.value_or(0)) +
                                     ", render;dur=" + format_ms(job->render_ms.value_or(0)) +
                                     ", encode;dur=" + format_ms(job->encode_ms.value_or(0)));
+    if (!job->tessellation.empty()) {
+        answer.set(tessellation_header, job->tessellation);
+    }
     answer.body() = *job->image;
     answer.prepare_payload();
     send_get_answer(std::move(answer), request);

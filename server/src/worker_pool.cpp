@@ -1,3 +1,4 @@
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/server/canary.hpp>
 #include <halfway/server/worker_pool.hpp>
 
@@ -192,6 +193,10 @@ void worker_pool::run(unsigned index) {
                 // The renderer looks up one program per render that has objects, compiling it
                 // on a miss, so a grown cache means a miss (for /metrics; the cache is this
                 // thread's own, so no other thread can change the count meanwhile).
+                // "auto" slices and stacks become the values the predictor chose, reported
+                // with the answer (the Halfway-Tessellation header, the job's status).
+                outcome.tessellation =
+                    renderer::describe(renderer::resolve_auto_tessellation(job.scene));
                 const std::size_t programs_before = scene_renderer->cached_program_count();
                 auto rendered = scene_renderer->render(
                     job.scene, {.float_samples = renderer::wants_float_samples(job.format)});

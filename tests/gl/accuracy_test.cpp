@@ -9,6 +9,7 @@
 #include "reference_raycast.hpp"
 
 #include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/mesh_builder.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
@@ -460,6 +461,40 @@ TEST_F(Accuracy, ZeroAreaFacesInsideAMeshChangeNothing) {
         R"(, 4, 4, 1, 0, 1, 1]}, "material": {"specular": [0.5, 0.5, 0.5], "shininess": 10}}]})");
     EXPECT_EQ(non_finite_samples(with_zero_area), 0u);
     EXPECT_EQ(fraction_apart(*shared_, clean, with_zero_area, 0), 0.0);
+}
+
+// "auto" slices and stacks: the choice meets its budget against the exact truth (on 99.9% of
+// the pixels shading decides; docs/accuracy.md), in both shading modes, for a sphere and a
+// torus, and a tighter budget buys more triangles.
+TEST_F(Accuracy, AutoTessellationMeetsItsBudget) {
+    const std::string lights = R"("lights": [{"position": [1, 2, 3, 1], "specular": [1, 1, 1]}])";
+    const std::string material =
+        R"("material": {"diffuse": [0.5, 0.4, 0.3], "specular": [0.45, 0.45, 0.45], "shininess": 20})";
+    const std::vector<std::pair<std::string, double>> scenes{
+        {R"({"shading": "vertex", )" + lights +
+             R"(, "objects": [{"mesh": {"sphere": {"slices": "auto", "stacks": "auto"}}, )" +
+             material + "}]}",
+         1.0},
+        {R"({"shading": "fragment", )" + lights +
+             R"(, "objects": [{"mesh": {"sphere": {"slices": "auto", "stacks": "auto", "max_error": 0.5}}, )" +
+             material + "}]}",
+         0.5},
+        {R"({"shading": "fragment", "camera": {"eye": [0, 2, 2.5]}, )" + lights +
+             R"(, "objects": [{"mesh": {"torus": {"slices": "auto", "stacks": "auto"}}, )" +
+             material + "}]}",
+         1.0},
+    };
+    for (const auto& [text, budget] : scenes) {
+        SCOPED_TRACE(text);
+        auto scene = parse(text);
+        const auto choices = renderer::resolve_auto_tessellation(scene);
+        ASSERT_EQ(choices.size(), 1u);
+        EXPECT_TRUE(choices[0].meets_budget) << renderer::describe(choices);
+        const auto stats = against_truth(scene);
+        EXPECT_LE(stats.p999_levels, budget)
+            << renderer::describe(choices) << ": " << stats.summary();
+        EXPECT_LT(std::uint64_t{choices[0].slices} * choices[0].stacks, 1024u * 512u);
+    }
 }
 
 } // namespace

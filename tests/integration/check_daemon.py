@@ -737,6 +737,20 @@ def check_jobs(binary, halfway, default_scene, scratch):
         status, headers, body = daemon.request("HEAD", f"/v1/jobs/{job_id}")
         check(status == 200 and body == b"", "jobs: HEAD status", status)
 
+        # "auto" tessellation: the choice comes back in Halfway-Tessellation (and only then).
+        check("halfway-tessellation" not in headers, "jobs: no Halfway-Tessellation without auto")
+        auto_scene = json.loads(default_scene)
+        auto_scene["objects"][0]["mesh"]["sphere"].update(slices="auto", stacks="auto")
+        auto_scene["shading"] = "fragment"
+        status, headers, body = daemon.render(json.dumps(auto_scene))
+        check(status == 200 and re.fullmatch(r"objects/0=\d+x\d+;predicted=[\d.e+-]+;max_error=1",
+                                             headers.get("halfway-tessellation", "")) is not None,
+              "auto: Halfway-Tessellation says what was chosen", headers.get("halfway-tessellation"))
+        auto_id = post_job(daemon, json.dumps(auto_scene))[2].get("id", "")
+        auto_status = wait_for_job(daemon, auto_id)
+        check(auto_status.get("tessellation") == headers.get("halfway-tessellation"),
+              "auto: the job's status carries the same choice", auto_status)
+
         # The format comes from the POST's Accept.
         status, _, document = post_job(daemon, default_scene, {"Accept": "image/x-exr"})
         exr = wait_for_job(daemon, document.get("id", ""))

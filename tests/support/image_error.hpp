@@ -24,16 +24,23 @@ struct error_stats {
     double psnr_db = 0;         // 20 log10(255 / rmse); infinite when rmse is 0
     double fraction_over_1 = 0; // of shaded pixels, those whose worst channel is > 1 level off
     double fraction_over_4 = 0;
+    // The worst channel's error that 99.9% of shaded pixels stay within.
+    double p999_levels = 0;
     // Where max_abs_levels is (x, y), for looking at it.
     std::uint32_t worst_x = 0, worst_y = 0;
     // Pixels near a silhouette (the truth's 3x3 neighbourhood mixes covered and not, or two
-    // objects, as where a sphere meets the floor it rests on; or the render covers the pixel
-    // partly): left out of the shading numbers. Which surface a ray meets there depends on
+    // objects, as where a sphere meets the floor it rests on, or depths more than 2% apart, as
+    // where a torus's tube passes in front of itself; or the render covers the pixel partly):
+    // left out of the shading numbers. Which surface a ray meets there depends on
     // sub-pixel geometry (the facets of a tessellation lie inside the true surface), not on
     // shading.
     std::size_t silhouette_pixels = 0;
     // Away from any silhouette, pixels covered in one image and not the other.
     std::size_t coverage_mismatches = 0;
+    // Pixels whose 3x3 neighbourhood spans one of the equation's own discontinuities (the
+    // N.L > 0 switch of a light's specular term, a spot's cone edge; raycast_image::regime):
+    // no tessellation makes them converge, so they are left out of the shading numbers.
+    std::size_t discontinuity_pixels = 0;
     // NaN or infinite samples anywhere in the render.
     std::size_t non_finite_samples = 0;
 

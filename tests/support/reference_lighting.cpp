@@ -147,6 +147,51 @@ glm::dvec4 reference_shade_eye(const protocol::scene& scene, const protocol::mat
     return reference_shade_eye(scene, lights, surface, P, N, clamp);
 }
 
+namespace {
+
+// L and the attenuation of one light at P. L = N for a light at the point (zero when N is zero
+// too).
+glm::dvec3 direction_to_light(const eye_space_light& light, glm::dvec3 P,
+                              const std::optional<glm::dvec3>& N, double& att) {
+    const glm::dvec3 fallback = N.value_or(glm::dvec3(0));
+    att = 1;
+    if (light.directional) {
+        return unit(glm::dvec3(light.position)).value_or(fallback);
+    }
+    const glm::dvec3 to_light = glm::dvec3(light.position) / light.position.w - P;
+    const double d = length_of(to_light);
+    glm::dvec3 L = fallback;
+    if (!(d < reference_light_at_point_threshold * std::max(length_of(P), 1.0))) {
+        L = unit(to_light).value_or(fallback);
+    }
+    const double kc = light.attenuation.x;
+    const double kl = light.attenuation.y;
+    const double kq = light.attenuation.z;
+    const double denominator = kc + kl * d + (kq * d) * d;
+    att = 1 / std::max(denominator, min_attenuation_denominator);
+    return L;
+}
+
+} // namespace
+
+std::uint32_t reference_regime(std::span<const eye_space_light> lights, glm::dvec3 P,
+                               glm::dvec3 N_in) {
+    const std::optional<glm::dvec3> N = unit(N_in);
+    std::uint32_t regime = 0;
+    for (std::size_t k = 0; k < lights.size() && k < 16; ++k) {
+        double att = 1;
+        const glm::dvec3 L = direction_to_light(lights[k], P, N, att);
+        if (N && glm::dot(*N, L) > 0) {
+            regime |= 1u << (2 * k);
+        }
+        if (!lights[k].spot_direction ||
+            -glm::dot(L, *lights[k].spot_direction) >= lights[k].spot_cos_cutoff) {
+            regime |= 1u << (2 * k + 1);
+        }
+    }
+    return regime;
+}
+
 glm::dvec4 reference_shade_eye(const protocol::scene& scene,
                                std::span<const eye_space_light> lights,
                                const protocol::material& surface, glm::dvec3 P, glm::dvec3 N_in,
@@ -166,24 +211,8 @@ glm::dvec4 reference_shade_eye(const protocol::scene& scene,
     glm::dvec3 color = rgb(surface.emission) + rgb(scene.ambient) * k_a;
 
     for (const eye_space_light& light : lights) {
-        // L and the attenuation. L = N for a light at the point (zero when N is zero too).
-        const glm::dvec3 fallback = N.value_or(glm::dvec3(0));
-        glm::dvec3 L = fallback;
         double att = 1;
-        if (light.directional) {
-            L = unit(glm::dvec3(light.position)).value_or(fallback);
-        } else {
-            const glm::dvec3 to_light = glm::dvec3(light.position) / light.position.w - P;
-            const double d = length_of(to_light);
-            if (!(d < reference_light_at_point_threshold * std::max(length_of(P), 1.0))) {
-                L = unit(to_light).value_or(fallback);
-            }
-            const double kc = light.attenuation.x;
-            const double kl = light.attenuation.y;
-            const double kq = light.attenuation.z;
-            const double denominator = kc + kl * d + (kq * d) * d;
-            att = 1 / std::max(denominator, min_attenuation_denominator);
-        }
+        const glm::dvec3 L = direction_to_light(light, P, N, att);
 
         // The spot factor: max(-L.S, 0)^exponent inside the cone (-L.S >= cos(cutoff)), else 0.
         double spot = 1;

@@ -73,6 +73,12 @@ glm::dvec4 reference_shade_eye(const protocol::scene& scene,
                                const protocol::material& surface, glm::dvec3 P, glm::dvec3 N,
                                bool clamp = true);
 
+// Which side of each of the equation's own discontinuities the point is on: for light k,
+// bit 2k is N.L > 0 (the specular term switches on there, at full strength for a small
+// shininess) and bit 2k+1 is inside the spot's cone (or no spot). Where neighbouring pixels
+// differ, no tessellation can make the colour converge (docs/accuracy.md).
+std::uint32_t reference_regime(std::span<const eye_space_light> lights, glm::dvec3 P, glm::dvec3 N);
+
 // Quantization of protocol section 8: round(clamp(c, 0, 1) * 255), halves rounded up.
 // NaN (never produced here) gives 0.
 std::uint8_t reference_channel(double c);

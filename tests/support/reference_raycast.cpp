@@ -230,6 +230,8 @@ std::variant<raycast_image, std::string> reference_raycast(const protocol::scene
     out.colour.assign(pixels, scene.image.background);
     out.covered.assign(pixels, 0);
     out.object.assign(pixels, -1);
+    out.depth.assign(pixels, 0);
+    out.regime.assign(pixels, 0);
     for (std::uint32_t y = 0; y < out.height; ++y) {
         for (std::uint32_t x = 0; x < out.width; ++x) {
             const eye_ray ray = reference_pixel_ray(scene, x, y);
@@ -275,6 +277,8 @@ std::variant<raycast_image, std::string> reference_raycast(const protocol::scene
                                                      eye_point, eye_normal, clamp);
                 out.covered[at] = 1;
                 out.object[at] = static_cast<int>(i);
+                out.depth[at] = depth;
+                out.regime[at] = reference_regime(lights, eye_point, eye_normal);
             }
         }
     }

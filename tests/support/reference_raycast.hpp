@@ -30,6 +30,11 @@ struct raycast_image {
     std::vector<glm::dvec4> colour;
     std::vector<std::uint8_t> covered;
     std::vector<int> object;
+    // The hit's eye-space depth (0 where nothing is hit) and reference_regime there: where
+    // neighbours' depths jump (a surface in front of another part of itself) or their regimes
+    // differ (the equation's own discontinuities), shading accuracy does not decide a pixel.
+    std::vector<double> depth;
+    std::vector<std::uint32_t> regime;
 
     std::size_t index(std::uint32_t x, std::uint32_t y) const { return std::size_t{y} * width + x; }
 };

@@ -1,5 +1,6 @@
 halfway_add_gtest(geometry_test TIER unit
     SOURCES
+        auto_tessellation_test.cpp
         camera_matrices_test.cpp
         mesh_builder_test.cpp
         newell_test.cpp

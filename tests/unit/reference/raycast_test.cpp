@@ -148,6 +148,8 @@ TEST(ImageError, KnownErrorsAreMeasuredExactly) {
     truth.colour.assign(100, {0.5, 0.5, 0.5, 1});
     truth.covered.assign(100, 1);
     truth.object.assign(100, 0);
+    truth.depth.assign(100, 3);
+    truth.regime.assign(100, 1);
     std::vector<float> render(400);
     for (std::size_t i = 0; i < 100; ++i) {
         render[4 * i] = render[4 * i + 1] = render[4 * i + 2] = 0.5f;
@@ -176,6 +178,15 @@ TEST(ImageError, KnownErrorsAreMeasuredExactly) {
     // Away from the silhouette, a pixel the render leaves empty is a coverage mismatch.
     render[4 * 77 + 3] = 0;
     EXPECT_EQ(measure_error(truth, render).coverage_mismatches, 1u);
+    render[4 * 77 + 3] = 1;
+    // A depth jump (a surface in front of another part of itself) is a silhouette too; a
+    // change of regime (the N.L > 0 switch) puts its 3 x 3 neighbourhood apart.
+    truth.depth[33] = 4;
+    truth.regime[66] = 3;
+    auto apart = measure_error(truth, render);
+    EXPECT_EQ(apart.silhouette_pixels, 4u + 9u);
+    EXPECT_EQ(apart.discontinuity_pixels, 9u);
+    EXPECT_EQ(apart.shaded_pixels, 100u - 13u - 9u);
 }
 
 } // namespace

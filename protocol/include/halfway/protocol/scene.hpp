@@ -73,10 +73,24 @@ struct material {
 };
 
 // Primitives: parameters and their defaults are documented in docs/scene.md.
+// "slices" / "stacks": "auto" on a sphere or a torus: the renderer picks the cheapest value
+// its error predictor expects to meet `max_error` (8-bit levels) for the scene
+// (renderer/auto_tessellation.hpp). Until then slices and stacks hold the largest value auto
+// may choose (auto_tessellation_cap), so that every limit is checked against the worst case.
+struct auto_tessellation {
+    bool slices = false;
+    bool stacks = false;
+    double max_error = 1;
+
+    bool any() const { return slices || stacks; }
+    friend bool operator==(const auto_tessellation&, const auto_tessellation&) = default;
+};
+
 struct sphere {
     double radius = 1;
     std::uint32_t slices = 32; // >= 3, around the y axis
     std::uint32_t stacks = 16; // >= 2, pole to pole
+    auto_tessellation automatic{};
 };
 
 struct box {
@@ -110,6 +124,7 @@ struct torus {
     double minor_radius = 0.25; // radius of the tube
     std::uint32_t slices = 48;  // >= 3, around the y axis
     std::uint32_t stacks = 24;  // >= 3, around the tube
+    auto_tessellation automatic{};
 };
 
 enum class normals_mode { smooth, flat };

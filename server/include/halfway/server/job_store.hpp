@@ -54,6 +54,7 @@ public:
         std::optional<protocol::error_code> error; // failed or deadline_exceeded
         std::string detail;
         std::shared_ptr<const std::string> image; // done only
+        std::string tessellation;                 // what "auto" chose, once rendered
     };
 
     enum class delete_result { not_found, cancelled, removed };

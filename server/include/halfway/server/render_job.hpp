@@ -26,6 +26,8 @@ struct job_outcome {
     // Whether the render found its shader program compiled (true) or compiled it (false);
     // empty when no program was looked up (no objects, or the render failed before).
     std::optional<bool> program_cache_hit;
+    // What "auto" tessellation chose (renderer::describe); empty when the scene has none.
+    std::string tessellation;
 };
 
 // One validated scene waiting for a worker. Validation happened on the I/O thread before the

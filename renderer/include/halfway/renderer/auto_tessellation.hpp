@@ -1,0 +1,53 @@
+#pragma once
+
+// Tessellation by error budget: "slices": "auto" (and/or "stacks") with "max_error" on a sphere
+// or a torus. The renderer picks the cheapest tessellation its predictor expects to keep the
+// object's worst shading error within max_error 8-bit levels for this scene: its lights,
+// material, shading mode, model, camera and image size. docs/accuracy.md derives the predictor
+// from the speed-against-error sweep and checks it there.
+//
+// The predictor (docs/accuracy.md, "The predictor, derived from the sweep"):
+// - fragment shading: the error of the 64 x 32 grid as fitted to the sweep from the scene's
+//   colour scale and the object's size on screen, falling as h^2 with the grid spacing h;
+// - vertex shading: measured on the CPU in double on the 64 x 32 and 128 x 64 grids (5 points
+//   per cell, the clamped corner colours interpolated against the equation on the exact
+//   surface, points facing the camera, in the image and 1.5 px inside the silhouette), the
+//   order from their ratio clamped to [1, 2]; cells straddling one of the equation's
+//   discontinuities measured apart, by the step Gouraud would smear over them;
+// - both: a 1.5 safety margin, and no chord more than 0.25 px inside the surface on screen.
+
+#include <halfway/protocol/scene.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace halfway::renderer {
+
+struct tessellation_choice {
+    std::size_t object = 0;
+    std::uint32_t slices = 0;
+    std::uint32_t stacks = 0;
+    double predicted_max_error = 0; // 8-bit levels, for the values chosen
+    double max_error = 1;           // the budget asked for
+    // False when the budget would need more than auto may choose (the cap, or a fixed
+    // slices or stacks beside an auto one): the values are then the finest allowed.
+    bool meets_budget = true;
+};
+
+// The worst shading error, in 8-bit levels, the predictor expects of `scene.objects[index]`
+// (a sphere or a torus) drawn with `slices` x `stacks`.
+double predict_max_error(const protocol::scene& scene, std::size_t index, std::uint32_t slices,
+                         std::uint32_t stacks);
+
+// Replaces every "auto" slices and stacks of the scene's objects by the chosen values (never
+// more than the caps the parser left in them) and clears the auto flags; returns one choice
+// per object that had an auto.
+std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene);
+
+// "objects/0=146x73;predicted=0.81;max_error=1" for each choice, separated by ", ": the
+// Halfway-Tessellation response header and the CLI's stderr line.
+std::string describe(const std::vector<tessellation_choice>& choices);
+
+} // namespace halfway::renderer

@@ -1,0 +1,480 @@
+#include <halfway/renderer/auto_tessellation.hpp>
+#include <halfway/renderer/camera_matrices.hpp>
+#include <halfway/renderer/normal_matrix.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+namespace halfway::renderer {
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+// The reference grid the error is measured on, and the extrapolation (docs/accuracy.md).
+constexpr std::uint32_t reference_slices = 64;
+constexpr std::uint32_t reference_stacks = 32;
+constexpr double fragment_order = 2;
+constexpr double vertex_order = 1;
+constexpr double safety_margin = 1.5;
+// Points closer than this to the silhouette are not scored (the error metric's band).
+constexpr double silhouette_margin_px = 1.5;
+// Fragment shading (fit to the sweep, docs/accuracy.md): the worst error of the reference grid
+// is fragment_levels_per_unit x the scene's colour scale (the largest channel of the lights'
+// I_d k_d + I_s k_s) for an object of reference_radius_px, growing with the object's size on
+// screen as its power fragment_size_power (pixels closer to the limb are scored).
+constexpr double fragment_levels_per_unit = 2.6;
+constexpr double reference_radius_px = 206; // the default scene's sphere at 512 x 512
+constexpr double fragment_size_power = 0.6;
+// The torus's tube bends more than a sphere of its bounding radius: 1.3x the sphere's error in
+// the sweep, 1.5x in the random-scene check; 1.6 covers both.
+constexpr double fragment_torus_factor = 1.6;
+// Gouraud across a discontinuity: cells this many pixels wide smear it within the metric's band.
+constexpr double max_straddling_cell_px = 1.0;
+// The chord's sagitta past which the limb's error jumps (the silhouette moves by that much).
+constexpr double max_sagitta_px = 0.25;
+
+struct eye_light {
+    glm::dvec4 position; // eye space
+    std::optional<glm::dvec3> spot_direction;
+    double spot_cos_cutoff = -1;
+    double spot_exponent = 0;
+    const protocol::light* source = nullptr;
+};
+
+std::vector<eye_light> lights_in_eye_space(const protocol::scene& scene, const glm::dmat4& view) {
+    std::vector<eye_light> out;
+    for (const auto& l : scene.lights) {
+        eye_light e;
+        e.source = &l;
+        const bool world = l.frame == protocol::light_frame::world;
+        e.position = world ? view * l.position : l.position;
+        if (l.spot) {
+            const glm::dvec3 d = world ? glm::dmat3(view) * l.spot->direction : l.spot->direction;
+            e.spot_direction = glm::normalize(d);
+            e.spot_cos_cutoff = l.spot->cutoff == 90 ? 0 : std::cos(l.spot->cutoff * pi / 180);
+            e.spot_exponent = l.spot->exponent;
+        }
+        out.push_back(e);
+    }
+    return out;
+}
+
+// Protocol section 3 at an eye-space point, RGB clamped to [0, 1] (what an 8-bit image shows).
+// `off`: for light k, bit 2k drops its specular term and bit 2k+1 the whole light, as on the
+// far side of its N.L switch or of its spot's cone edge (regime_of).
+glm::dvec3 shade(const protocol::scene& scene, const std::vector<eye_light>& lights,
+                 const protocol::material& m, glm::dvec3 p, glm::dvec3 n, std::uint32_t off = 0) {
+    glm::dvec3 colour = glm::dvec3(m.emission) + glm::dvec3(scene.ambient) * glm::dvec3(m.ambient);
+    const double n_length = glm::length(n);
+    const bool has_normal = n_length > 0 && std::isfinite(n_length);
+    if (has_normal) {
+        n /= n_length;
+    }
+    const bool orthographic = scene.view.projection == protocol::projection_kind::orthographic;
+    const glm::dvec3 v = orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-p);
+    for (std::size_t k = 0; k < lights.size(); ++k) {
+        const auto& light = lights[k];
+        const auto& l = *light.source;
+        const bool no_specular = k < 16 && (off & (1u << (2 * k))) != 0;
+        if (k < 16 && (off & (1u << (2 * k + 1))) != 0) {
+            continue;
+        }
+        glm::dvec3 to_light;
+        double attenuation = 1;
+        if (light.position.w == 0) {
+            to_light = glm::normalize(glm::dvec3(light.position));
+        } else {
+            const glm::dvec3 d = glm::dvec3(light.position) / light.position.w - p;
+            const double distance = glm::length(d);
+            to_light = distance > 1e-12 * std::max(glm::length(p), 1.0) ? d / distance : n;
+            attenuation = 1 / (l.attenuation.x + l.attenuation.y * distance +
+                               l.attenuation.z * distance * distance);
+        }
+        double spot = 1;
+        if (light.spot_direction) {
+            const double c = glm::dot(-to_light, *light.spot_direction);
+            spot = c >= light.spot_cos_cutoff ? std::pow(std::max(c, 0.0), light.spot_exponent) : 0;
+        }
+        glm::dvec3 term = glm::dvec3(l.ambient) * glm::dvec3(m.ambient);
+        if (has_normal) {
+            const double n_dot_l = glm::dot(n, to_light);
+            term += std::max(n_dot_l, 0.0) * glm::dvec3(l.diffuse) * glm::dvec3(m.diffuse);
+            if (n_dot_l > 0 && !no_specular) {
+                double base = 0;
+                if (scene.model == protocol::lighting_model::phong) {
+                    base = glm::dot(2 * n_dot_l * n - to_light, v);
+                } else {
+                    const glm::dvec3 h = to_light + v;
+                    const double h_length = glm::length(h);
+                    base = h_length > 1e-12 ? glm::dot(n, h / h_length) : 0;
+                }
+                const double spec =
+                    m.shininess == 0 ? 1 : std::pow(std::max(base, 0.0), m.shininess);
+                term += spec * glm::dvec3(l.specular) * glm::dvec3(m.specular);
+            }
+        }
+        colour += attenuation * spot * term;
+    }
+    return glm::clamp(colour, glm::dvec3(0), glm::dvec3(1));
+}
+
+// Which side of the equation's own discontinuities a point is on (for each light: N.L > 0,
+// inside the spot's cone). A cell whose corners differ from its point there straddles one, and
+// no tessellation makes its colour converge: such points are not scored (the error metric
+// leaves those pixels out the same way, docs/accuracy.md).
+std::uint32_t regime_of(const std::vector<eye_light>& lights, glm::dvec3 p, glm::dvec3 n) {
+    std::uint32_t regime = 0;
+    for (std::size_t k = 0; k < lights.size() && k < 16; ++k) {
+        const auto& light = lights[k];
+        const glm::dvec3 to_light =
+            light.position.w == 0
+                ? glm::normalize(glm::dvec3(light.position))
+                : glm::normalize(glm::dvec3(light.position) / light.position.w - p);
+        if (glm::dot(n, to_light) > 0) {
+            regime |= 1u << (2 * k);
+        }
+        if (!light.spot_direction ||
+            glm::dot(-to_light, *light.spot_direction) >= light.spot_cos_cutoff) {
+            regime |= 1u << (2 * k + 1);
+        }
+    }
+    return regime;
+}
+
+// A point of the primitive's parametric surface: grid row i (stacks) and column j (slices),
+// fractional. The same parameterisation as renderer/primitives.cpp.
+struct surface_point {
+    glm::dvec3 position;
+    glm::dvec3 normal;
+};
+
+std::optional<surface_point> point_on(const protocol::mesh& shape, double i, double j,
+                                      std::uint32_t slices, std::uint32_t stacks) {
+    if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
+        const double t = pi * i / stacks;
+        const double p = 2 * pi * j / slices;
+        const glm::dvec3 n{std::sin(t) * std::cos(p), std::cos(t), -std::sin(t) * std::sin(p)};
+        return surface_point{s->radius * n, n};
+    }
+    if (const auto* s = std::get_if<protocol::torus>(&shape)) {
+        const double tube = 2 * pi * i / stacks;
+        const double ring = 2 * pi * j / slices;
+        const double reach = s->major_radius + s->minor_radius * std::cos(tube);
+        const glm::dvec3 n{std::cos(tube) * std::cos(ring), std::sin(tube),
+                           -std::cos(tube) * std::sin(ring)};
+        return surface_point{
+            {reach * std::cos(ring), s->minor_radius * std::sin(tube), -reach * std::sin(ring)}, n};
+    }
+    return std::nullopt;
+}
+
+double bounding_radius(const protocol::mesh& shape) {
+    if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
+        return s->radius;
+    }
+    if (const auto* s = std::get_if<protocol::torus>(&shape)) {
+        return s->major_radius + s->minor_radius;
+    }
+    return 0;
+}
+
+// The largest grid spacing, in radians of the parameter: what the error scales with.
+double spacing(const protocol::mesh& shape, std::uint32_t slices, std::uint32_t stacks) {
+    const double around = 2 * pi / slices;
+    const double along =
+        std::holds_alternative<protocol::sphere>(shape) ? pi / stacks : 2 * pi / stacks;
+    return std::max(around, along);
+}
+
+// How many pixels the object's bounding radius covers on screen, at its centre's depth.
+double radius_in_pixels(const protocol::scene& scene, const protocol::object& object) {
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dmat4 model_view = view * object.model;
+    const glm::dvec3 centre = glm::dvec3(model_view * glm::dvec4(0, 0, 0, 1));
+    const glm::dmat3 linear(model_view);
+    const double scale =
+        std::max({glm::length(linear[0]), glm::length(linear[1]), glm::length(linear[2])});
+    const double radius = bounding_radius(object.shape) * scale;
+    const bool orthographic = scene.view.projection == protocol::projection_kind::orthographic;
+    const double pixels_per_unit =
+        orthographic ? scene.image.height / (scene.view.top - scene.view.bottom)
+                     : scene.image.height / 2.0 / std::tan(scene.view.fovy * pi / 360) /
+                           std::max(-centre.z, 1e-300);
+    return radius * pixels_per_unit;
+}
+
+// The largest channel of the lights' I_d k_d + I_s k_s at the object's centre (attenuated):
+// the scale of what a wrong normal can change.
+double colour_scale(const protocol::scene& scene, const protocol::object& object) {
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dvec3 centre = glm::dvec3(view * object.model * glm::dvec4(0, 0, 0, 1));
+    glm::dvec3 sum(0);
+    for (const auto& light : lights_in_eye_space(scene, view)) {
+        const auto& l = *light.source;
+        double attenuation = 1;
+        if (light.position.w != 0) {
+            const double d = glm::length(glm::dvec3(light.position) / light.position.w - centre);
+            attenuation = 1 / (l.attenuation.x + l.attenuation.y * d + l.attenuation.z * d * d);
+        }
+        sum += std::min(attenuation, 1e6) *
+               (glm::dvec3(l.diffuse) * glm::dvec3(object.surface.diffuse) +
+                glm::dvec3(l.specular) * glm::dvec3(object.surface.specular));
+    }
+    return std::max({sum.r, sum.g, sum.b});
+}
+
+// Step 1 (vertex shading): the measured worst error of the grid, in levels, in the cells that
+// straddle none of the equation's discontinuities (`smooth`) and in those that do
+// (`straddling`: there Gouraud smears the jump over the whole cell, which only shrinks out of
+// sight once the cell is about a pixel wide).
+struct grid_error {
+    double smooth = 0;
+    double straddling = 0;
+};
+
+grid_error sampled_error(const protocol::scene& scene, const protocol::object& object,
+                         std::uint32_t slices, std::uint32_t stacks) {
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dmat4 model_view = view * object.model;
+    const glm::dmat3 normals = normal_matrix(glm::dmat3(model_view));
+    const auto lights = lights_in_eye_space(scene, view);
+    const double aspect = double(scene.image.width) / double(scene.image.height);
+    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
+    const bool orthographic = scene.view.projection == protocol::projection_kind::orthographic;
+
+    // Points 1.5 px or less from the silhouette are not scored.
+    const double radius_px = radius_in_pixels(scene, object);
+    const double inner = std::max(0.0, 1 - silhouette_margin_px / std::max(radius_px, 1e-300));
+    const double min_facing = std::sqrt(std::max(0.0, 1 - inner * inner));
+
+    struct vertex {
+        glm::dvec3 position; // eye space
+        glm::dvec3 normal;   // eye space, unit
+        glm::dvec3 colour;   // clamped
+        std::uint32_t regime = 0;
+    };
+    const auto eye_vertex = [&](double i, double j) {
+        const auto p = point_on(object.shape, i, j, slices, stacks);
+        vertex v;
+        v.position = glm::dvec3(model_view * glm::dvec4(p->position, 1));
+        const glm::dvec3 n = normals * p->normal;
+        const double length = glm::length(n);
+        v.normal = length > 0 ? n / length : n;
+        v.colour = shade(scene, lights, object.surface, v.position, v.normal);
+        v.regime = regime_of(lights, v.position, v.normal);
+        return v;
+    };
+    std::vector<vertex> grid;
+    grid.reserve(std::size_t{stacks + 1} * (slices + 1));
+    for (std::uint32_t i = 0; i <= stacks; ++i) {
+        for (std::uint32_t j = 0; j <= slices; ++j) {
+            grid.push_back(eye_vertex(i, j));
+        }
+    }
+    const auto at = [&](std::uint32_t i, std::uint32_t j) -> const vertex& {
+        return grid[std::size_t{i} * (slices + 1) + j];
+    };
+    constexpr std::array<std::array<double, 2>, 5> samples{
+        {{0.5, 0.5}, {0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}}};
+    const bool vertex_shading = scene.shading == protocol::shading_mode::vertex;
+    grid_error worst;
+    for (std::uint32_t i = 0; i < stacks; ++i) {
+        for (std::uint32_t j = 0; j < slices; ++j) {
+            const vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
+            for (const auto& [u, w] : samples) {
+                const vertex exact = eye_vertex(i + u, j + w);
+                const glm::dvec3 to_eye =
+                    orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
+                if (glm::dot(exact.normal, to_eye) < min_facing) {
+                    continue;
+                }
+                const bool straddles =
+                    std::any_of(std::begin(corners), std::end(corners),
+                                [&](const vertex* c) { return c->regime != exact.regime; });
+                const glm::dvec4 clip = projection * glm::dvec4(exact.position, 1);
+                if (clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
+                    clip.z < 0 || clip.z > clip.w) {
+                    continue;
+                }
+                const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
+                glm::dvec3 drawn(0);
+                if (vertex_shading) {
+                    for (int k = 0; k < 4; ++k) {
+                        drawn += weights[k] * corners[k]->colour;
+                    }
+                } else {
+                    glm::dvec3 p(0);
+                    glm::dvec3 n(0);
+                    for (int k = 0; k < 4; ++k) {
+                        p += weights[k] * corners[k]->position;
+                        n += weights[k] * corners[k]->normal;
+                    }
+                    drawn = shade(scene, lights, object.surface, p, n);
+                }
+                if (straddles) {
+                    // The height of the step Gouraud smears: at each corner on the lit side,
+                    // what the terms that switch off across the cell contribute there.
+                    for (const vertex* c : corners) {
+                        const std::uint32_t switching = c->regime & ~exact.regime;
+                        std::uint32_t differing = 0;
+                        for (const vertex* other : corners) {
+                            differing |= c->regime & ~other->regime;
+                        }
+                        const std::uint32_t off = switching | differing;
+                        if (off == 0) {
+                            continue;
+                        }
+                        const glm::dvec3 step =
+                            glm::abs(c->colour - shade(scene, lights, object.surface, c->position,
+                                                       c->normal, off));
+                        worst.straddling = std::max({worst.straddling, step.r, step.g, step.b});
+                    }
+                    continue;
+                }
+                const glm::dvec3 error = glm::abs(drawn - exact.colour);
+                worst.smooth = std::max({worst.smooth, error.r, error.g, error.b});
+            }
+        }
+    }
+    worst.smooth *= 255;
+    worst.straddling *= 255;
+    return worst;
+}
+
+// What the predictor knows of one object, measured once: the error at a reference spacing
+// and how it falls with the spacing, and the spacings past which other errors take over.
+struct error_model {
+    double reference_spacing = 0;
+    double reference_error = 0; // levels at reference_spacing, margin included
+    double order = 2;
+    // Spacing past which the silhouette moves (max_sagitta_px), and past which Gouraud's smear
+    // across a discontinuity leaves the metric's band (vertex shading), with that smear's size.
+    double sagitta_spacing = 0;
+    double discontinuity_spacing = std::numeric_limits<double>::infinity();
+    double discontinuity_error = 0;
+
+    double predict(double h) const {
+        if (h > sagitta_spacing) {
+            return 255; // the silhouette itself moves: nothing below is predicted
+        }
+        double e = reference_error * std::pow(h / reference_spacing, order);
+        if (h > discontinuity_spacing) {
+            e = std::max(e, discontinuity_error);
+        }
+        return e;
+    }
+};
+
+error_model model_of(const protocol::scene& scene, const protocol::object& object) {
+    error_model model;
+    const double radius_px = std::max(radius_in_pixels(scene, object), 1e-300);
+    model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
+    if (scene.shading == protocol::shading_mode::vertex) {
+        // Measured on two grids, the order from their ratio: about 2 where a highlight's
+        // curvature dominates, 1 where a kink (the clamp, the terminator) does; clamped to
+        // [1, 2], the range the sweep shows.
+        const auto coarse = sampled_error(scene, object, reference_slices, reference_stacks);
+        const auto fine = sampled_error(scene, object, 2 * reference_slices, 2 * reference_stacks);
+        model.reference_spacing = spacing(object.shape, 2 * reference_slices, 2 * reference_stacks);
+        model.reference_error = safety_margin * fine.smooth;
+        model.order =
+            fine.smooth > 0 && coarse.smooth > 0
+                ? std::clamp(std::log2(coarse.smooth / fine.smooth), vertex_order, fragment_order)
+                : vertex_order;
+        model.discontinuity_error = safety_margin * std::max(coarse.straddling, fine.straddling);
+        model.discontinuity_spacing = max_straddling_cell_px / radius_px;
+        return model;
+    }
+    model.reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
+    const double primitive =
+        std::holds_alternative<protocol::torus>(object.shape) ? fragment_torus_factor : 1.0;
+    model.reference_error =
+        safety_margin * primitive * fragment_levels_per_unit * colour_scale(scene, object) *
+        std::pow(std::max(radius_px, 1.0) / reference_radius_px, fragment_size_power);
+    model.order = fragment_order;
+    return model;
+}
+
+} // namespace
+
+double predict_max_error(const protocol::scene& scene, std::size_t index, std::uint32_t slices,
+                         std::uint32_t stacks) {
+    const auto& object = scene.objects.at(index);
+    return model_of(scene, object).predict(spacing(object.shape, slices, stacks));
+}
+
+std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene) {
+    std::vector<tessellation_choice> choices;
+    for (std::size_t index = 0; index < scene.objects.size(); ++index) {
+        auto& shape = scene.objects[index].shape;
+        protocol::auto_tessellation* automatic = nullptr;
+        std::uint32_t* slices = nullptr;
+        std::uint32_t* stacks = nullptr;
+        std::uint32_t min_stacks = 2;
+        if (auto* s = std::get_if<protocol::sphere>(&shape)) {
+            automatic = &s->automatic;
+            slices = &s->slices;
+            stacks = &s->stacks;
+        } else if (auto* t = std::get_if<protocol::torus>(&shape)) {
+            automatic = &t->automatic;
+            slices = &t->slices;
+            stacks = &t->stacks;
+            min_stacks = 3;
+        }
+        if (automatic == nullptr || !automatic->any()) {
+            continue;
+        }
+        const auto& object = scene.objects[index];
+        const error_model model = model_of(scene, object);
+        // The largest spacing that meets the budget, and no coarser than the silhouette (and
+        // a discontinuity's smear, when it alone would break the budget) allow.
+        double wanted = model.reference_spacing *
+                        std::pow(automatic->max_error / std::max(model.reference_error, 1e-12),
+                                 1 / model.order);
+        wanted = std::min(wanted, model.sagitta_spacing);
+        if (model.discontinuity_error > automatic->max_error) {
+            wanted = std::min(wanted, model.discontinuity_spacing);
+        }
+        const double reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
+        const double refine = std::max(1.0 / 8, reference_spacing / wanted);
+        tessellation_choice choice;
+        choice.object = index;
+        choice.max_error = automatic->max_error;
+        // The caps are what the parser left in the auto values.
+        if (automatic->slices) {
+            const double ideal = std::ceil(reference_slices * refine);
+            *slices = std::clamp<std::uint32_t>(std::uint32_t(std::min(ideal, 1e9)), 3, *slices);
+        }
+        if (automatic->stacks) {
+            const double ideal = std::ceil(reference_stacks * refine);
+            *stacks =
+                std::clamp<std::uint32_t>(std::uint32_t(std::min(ideal, 1e9)), min_stacks, *stacks);
+        }
+        choice.slices = *slices;
+        choice.stacks = *stacks;
+        choice.predicted_max_error = model.predict(spacing(shape, *slices, *stacks));
+        choice.meets_budget = choice.predicted_max_error <= automatic->max_error * (1 + 1e-9);
+        *automatic = {};
+        choices.push_back(choice);
+    }
+    return choices;
+}
+
+std::string describe(const std::vector<tessellation_choice>& choices) {
+    std::string out;
+    for (const auto& c : choices) {
+        char text[160];
+        std::snprintf(text, sizeof text, "%sobjects/%zu=%ux%u;predicted=%.3g;max_error=%g%s",
+                      out.empty() ? "" : ", ", c.object, c.slices, c.stacks, c.predicted_max_error,
+                      c.max_error, c.meets_budget ? "" : ";capped");
+        out += text;
+    }
+    return out;
+}
+
+} // namespace halfway::renderer
