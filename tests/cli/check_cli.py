@@ -5,6 +5,7 @@ usage: check_cli.py PATH_TO_HALFWAY
 Prints 'cli: N passed, M failed' and exits non-zero on any failure.
 """
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -103,6 +104,16 @@ with tempfile.TemporaryDirectory() as tmp:
     check("render reads stdin and writes stdout", piped.returncode == 0 and
           piped.stdout[:4] == b"\x89PNG", piped.stderr.decode(errors="replace"))
     check("a translucent scene is an RGBA PNG", len(piped.stdout) > 25 and piped.stdout[25] == 6)
+
+    # "auto" tessellation: the choice on stderr, and no "auto" line without it.
+    auto = subprocess.run([halfway, "render", "-", "-o", "-"], capture_output=True, timeout=120,
+                          input=b'{"image": {"width": 64, "height": 64}, "shading": "fragment", '
+                                b'"lights": [{"position": [1, 2, 3, 1]}], "objects": [{"mesh": '
+                                b'{"sphere": {"slices": "auto", "stacks": "auto", "max_error": 2}}}]}')
+    check("render with auto says its choice on stderr", auto.returncode == 0 and re.search(
+        rb"auto tessellation: objects/0=\d+x\d+;predicted=[\d.e+-]+;max_error=2", auto.stderr)
+          is not None, auto.stderr.decode(errors="replace"))
+    check("render without auto says nothing of it", b"auto" not in piped.stderr)
 
     exr = Path(tmp) / "hdr.exr"
     r = run("render", "--default", "-o", str(exr))
