@@ -205,6 +205,22 @@ std::string random_scene(std::mt19937& random, const std::string& tessellation) 
     return text;
 }
 
+// The scene with its (first) object's "auto" replaced by slices x slices / 2.
+protocol::scene with_fixed_tessellation(protocol::scene scene, std::uint32_t slices) {
+    std::visit(
+        [&](auto& shape) {
+            using shape_type = std::decay_t<decltype(shape)>;
+            if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                          std::is_same_v<shape_type, protocol::torus>) {
+                shape.slices = slices;
+                shape.stacks = slices / 2;
+                shape.automatic = {};
+            }
+        },
+        scene.objects.front().shape);
+    return scene;
+}
+
 // --validate-auto N: N random scenes with "auto" and max_error 1. Prints one CSV row per
 // scene (the choice, its achieved max error against the truth and its render time; the
 // smallest fixed tessellation of a ladder that meets the budget on that scene), then a summary:
@@ -255,18 +271,7 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
         r.auto_ms = render_ms(scene);
         // The same scene drawn with each fixed tessellation (stacks = slices / 2) up the ladder.
         for (const auto slices : ladder) {
-            protocol::scene fixed = *parsed.value;
-            std::visit(
-                [&](auto& shape) {
-                    using shape_type = std::decay_t<decltype(shape)>;
-                    if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                                  std::is_same_v<shape_type, protocol::torus>) {
-                        shape.slices = slices;
-                        shape.stacks = slices / 2;
-                        shape.automatic = {};
-                    }
-                },
-                fixed.objects.front().shape);
+            const protocol::scene fixed = with_fixed_tessellation(*parsed.value, slices);
             if (achieved(fixed, truth) <= 1.0) {
                 r.needed = slices;
                 break;
@@ -303,18 +308,7 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
     std::size_t uncapped_within = 0;
     for (const auto& r : rows) {
         auto parsed = protocol::parse_scene(r.fixed_text);
-        protocol::scene fixed = *parsed.value;
-        std::visit(
-            [&](auto& shape) {
-                using shape_type = std::decay_t<decltype(shape)>;
-                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                              std::is_same_v<shape_type, protocol::torus>) {
-                    shape.slices = everywhere;
-                    shape.stacks = everywhere / 2;
-                    shape.automatic = {};
-                }
-            },
-            fixed.objects.front().shape);
+        const protocol::scene fixed = with_fixed_tessellation(*parsed.value, everywhere);
         fixed_total += render_ms(fixed);
         auto_total += r.auto_ms;
         within += r.within ? 1 : 0;

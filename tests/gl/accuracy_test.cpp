@@ -7,6 +7,7 @@
 #include "image_error.hpp"
 #include "reference_lighting.hpp"
 #include "reference_raycast.hpp"
+#include "scene_test_support.hpp"
 
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
@@ -28,12 +29,7 @@ namespace renderer = halfway::renderer;
 namespace test = halfway::test;
 
 protocol::scene parse(const std::string& text) {
-    auto result = protocol::parse_scene(text);
-    if (!result.value) {
-        ADD_FAILURE() << protocol::problem_document(result.faults).dump(2) << "\n" << text;
-        return {};
-    }
-    return *result.value;
+    return test::parse_valid_scene(text);
 }
 
 std::size_t non_finite(const renderer::image& picture) {
@@ -44,21 +40,14 @@ std::size_t non_finite(const renderer::image& picture) {
     return count;
 }
 
-class Accuracy : public ::testing::Test {
+class Accuracy : public test::shared_renderer_test {
 protected:
-    static void SetUpTestSuite() {
-        shared_ = new renderer::scene_renderer(renderer::gl_context::create());
-    }
-    static void TearDownTestSuite() {
-        delete shared_;
-        shared_ = nullptr;
-    }
-
     // The render of `scene` (float samples of the clamped colours over a transparent
     // background, whose alpha is coverage) against its ray-cast truth.
     test::error_stats against_truth(protocol::scene scene) {
         scene.image.background.a = 0;
-        auto rendered = shared_->render(scene, {.float_samples = true, .clamp_colour = true});
+        auto rendered =
+            shared_renderer().render(scene, {.float_samples = true, .clamp_colour = true});
         if (!rendered.picture) {
             ADD_FAILURE() << rendered.error;
             return {};
@@ -82,7 +71,8 @@ protected:
     std::size_t non_finite_samples(const protocol::scene& scene) {
         std::size_t count = 0;
         for (const bool clamp : {true, false}) {
-            auto rendered = shared_->render(scene, {.float_samples = true, .clamp_colour = clamp});
+            auto rendered =
+                shared_renderer().render(scene, {.float_samples = true, .clamp_colour = clamp});
             if (!rendered.picture) {
                 ADD_FAILURE() << rendered.error;
                 return 1;
@@ -96,7 +86,7 @@ protected:
     double worst_vertex_levels(const protocol::scene& scene) {
         double worst = 0;
         for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-            const auto captured = shared_->capture_vertex_colours(scene, i);
+            const auto captured = shared_renderer().capture_vertex_colours(scene, i);
             if (const auto* error = std::get_if<std::string>(&captured)) {
                 ADD_FAILURE() << *error;
                 return 1e9;
@@ -114,11 +104,7 @@ protected:
         }
         return worst;
     }
-
-    static renderer::scene_renderer* shared_;
 };
-
-renderer::scene_renderer* Accuracy::shared_ = nullptr;
 
 // A sphere and a floor under each light kind, both models, both projections, fragment shading
 // of a fine tessellation: what remains is float arithmetic and the chords of 256 x 128 facets.
@@ -147,7 +133,7 @@ TEST_F(Accuracy, FragmentShadingMeetsTheRayCastTruthForEveryLightModelAndProject
                 SCOPED_TRACE(light + " " + model + " " + projection);
                 EXPECT_EQ(stats.non_finite_samples, 0u);
                 EXPECT_GT(stats.shaded_pixels, 8000u);
-                // Measured at most 0.42 levels (rmse at most 0.009): budget 1 level.
+                // Measured at most 0.07 levels (rmse at most 0.007): budget 1 level.
                 EXPECT_LE(stats.max_abs_levels, 1.0) << stats.summary();
                 EXPECT_LE(stats.rmse_levels, 0.1) << stats.summary();
                 EXPECT_EQ(stats.coverage_mismatches, 0u) << stats.summary();
@@ -170,7 +156,7 @@ TEST_F(Accuracy, VertexShadingErrorFallsWithTessellation) {
         EXPECT_LT(stats.rmse_levels, previous / 2) << slices << ": " << stats.summary();
         previous = stats.rmse_levels;
         if (slices == 64) {
-            // Measured rmse 0.53, max 7.2 levels.
+            // Measured rmse 0.50, max 7.2 levels.
             EXPECT_LE(stats.rmse_levels, 0.6) << stats.summary();
             EXPECT_LE(stats.max_abs_levels, 8.0) << stats.summary();
         }
@@ -183,10 +169,10 @@ TEST_F(Accuracy, VertexShadingErrorFallsWithTessellation) {
 struct hard_case {
     const char* name;
     std::string scene; // fragment shading is set by the test
-    // Budgets on the pixels shading alone decides, in levels. A discontinuity of the equation
-    // itself (the N.L > 0 switch of the specular term, a spot's cone edge) puts a thin line of
-    // pixels far off wherever the interpolated normal lands on the other side of it; such
-    // cases bound the fraction of pixels more than 4 levels off instead.
+    // Budgets on the pixels shading alone decides, in levels (the pixels next to the
+    // equation's own discontinuities - the N.L > 0 switch of the specular term, a spot's cone
+    // edge - are left out by the metric: no renderer converges there). The one case whose
+    // failure is not shading bounds the fraction of pixels more than 4 levels off instead.
     double max_abs_levels = 1.0;
     double max_fraction_over_4 = 0.0;
 };
@@ -220,17 +206,14 @@ std::vector<hard_case> hard_cases() {
         // where N.H is 0; it switches off at the terminator (a discontinuity).
         {"shininess 0 where N.H = 0",
          on_floor(R"({"position": [1, 0.5, 0.2, 0]})",
-                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.5, 0.5, 0.5], "shininess": 0})"),
-         1e9, 0.01},
+                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.5, 0.5, 0.5], "shininess": 0})")},
         // Huge exponents: a highlight narrower than a pixel.
         {"shininess 1e4",
          on_floor(R"({"position": [0.5, 2, 1, 1]})",
-                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e4})"),
-         1e9, 0.001},
+                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e4})")},
         {"shininess 1e6",
          on_floor(R"({"position": [0.5, 2, 1, 1]})",
-                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e6})"),
-         1e9, 0.001},
+                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e6})")},
         // Spots: cutoff 0, 90 and 180, exponents 0 and 1000.
         // Cutoff 0 lights only the points exactly on the axis: none of the pixel centres or
         // vertices here (on the axis itself float and double may disagree: it is the edge of
@@ -242,13 +225,11 @@ std::vector<hard_case> hard_cases() {
         {"spot cutoff 90, exponent 0",
          on_floor(
              R"({"position": [0.5, 1.5, 0.5, 1], "spot": {"direction": [0, -1, 0], "cutoff": 90}})",
-             shiny),
-         1e9, 0.01},
+             shiny)},
         {"spot cutoff 90, exponent 1000",
          on_floor(
              R"({"position": [0, 3, 0, 1], "spot": {"direction": [0, -1, 0], "cutoff": 90, "exponent": 1000}})",
-             shiny),
-         1e9, 0.001},
+             shiny)},
         {"spot cutoff 180, exponent 1000 (no cone: no spot)",
          on_floor(
              R"({"position": [1, 2, 2, 1], "spot": {"direction": [0, -1, 0], "cutoff": 180, "exponent": 1000}})",
@@ -265,8 +246,7 @@ std::vector<hard_case> hard_cases() {
         {"colours far above 1",
          on_floor(
              R"({"position": [1, 2, 3, 0], "diffuse": [1e3, 1e3, 1e3], "specular": [50, 50, 50]})",
-             shiny),
-         1e9, 0.01},
+             shiny)},
         // Mirror transforms keep normals outward.
         {"mirror transform",
          R"({"image": {"width": 128, "height": 96}, "lights": [{"position": [1, 2, 3, 0]}],
@@ -355,9 +335,9 @@ TEST_F(Accuracy, ObjectScalesOf1eMinus6And1e6RenderLikeScale1) {
         SCOPED_TRACE(k);
         const auto scaled = make(k);
         EXPECT_EQ(non_finite_samples(scaled), 0u);
-        EXPECT_LE(fraction_apart(*shared_, unit, scaled, 1), 0.001);
+        EXPECT_LE(fraction_apart(shared_renderer(), unit, scaled, 1), 0.001);
         const auto stats = against_truth(scaled);
-        // Measured max 0.53 levels at both scales (rmse 0.04).
+        // Measured max 0.38 levels at both scales (rmse 0.03).
         EXPECT_LE(stats.max_abs_levels, 1.0) << stats.summary();
         EXPECT_LE(stats.fraction_over_1, 0.001) << stats.summary();
     }
@@ -377,7 +357,7 @@ TEST_F(Accuracy, LightAtWOf1eMinus30MatchesTheDirectionalLight) {
                                                    ? protocol::shading_mode::vertex
                                                    : protocol::shading_mode::fragment;
         EXPECT_EQ(non_finite_samples(almost), 0u) << shading;
-        EXPECT_EQ(fraction_apart(*shared_, almost, directional, 1), 0.0) << shading;
+        EXPECT_EQ(fraction_apart(shared_renderer(), almost, directional, 1), 0.0) << shading;
     }
 }
 
@@ -390,7 +370,8 @@ TEST_F(Accuracy, OneByOneAndTheLargestImage) {
         scene.image.width = scene.image.height = size;
         scene.shading = protocol::shading_mode::fragment;
         scene.image.background.a = 0;
-        auto rendered = shared_->render(scene, {.float_samples = true, .clamp_colour = true});
+        auto rendered =
+            shared_renderer().render(scene, {.float_samples = true, .clamp_colour = true});
         ASSERT_TRUE(rendered.picture) << rendered.error;
         EXPECT_EQ(non_finite(*rendered.picture), 0u);
         auto truth = std::get<test::raycast_image>(test::reference_raycast(scene, true));
@@ -439,7 +420,7 @@ TEST_F(Accuracy, NonPlanarPolygonsAreLitWithNewellsNormal) {
     const double with_newell = shade(newell).r;
     const double with_naive = shade(naive).r;
     ASSERT_GT(std::abs(with_newell - with_naive) * 255, 5) << "the case must tell them apart";
-    const auto rendered = shared_->render(scene);
+    const auto rendered = shared_renderer().render(scene);
     ASSERT_TRUE(rendered.picture) << rendered.error;
     const auto& picture = *rendered.picture;
     const int centre = picture.samples_8bit[(32 * 64 + 32) * picture.channels];
@@ -460,7 +441,7 @@ TEST_F(Accuracy, ZeroAreaFacesInsideAMeshChangeNothing) {
         head +
         R"(, 4, 4, 1, 0, 1, 1]}, "material": {"specular": [0.5, 0.5, 0.5], "shininess": 10}}]})");
     EXPECT_EQ(non_finite_samples(with_zero_area), 0u);
-    EXPECT_EQ(fraction_apart(*shared_, clean, with_zero_area, 0), 0.0);
+    EXPECT_EQ(fraction_apart(shared_renderer(), clean, with_zero_area, 0), 0.0);
 }
 
 // "auto" slices and stacks: the choice meets its budget against the exact truth (on 99.9% of

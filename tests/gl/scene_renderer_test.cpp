@@ -5,6 +5,7 @@
 // shader arithmetic): 1/255 per channel, as the renderer issue asks.
 
 #include "reference_lighting.hpp"
+#include "scene_test_support.hpp"
 
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/encode.hpp>
@@ -26,25 +27,12 @@ namespace renderer = halfway::renderer;
 namespace test = halfway::test;
 
 protocol::scene parse(const std::string& text) {
-    auto result = protocol::parse_scene(text);
-    if (!result.value) {
-        ADD_FAILURE() << protocol::problem_document(result.faults).dump(2);
-        return {};
-    }
-    return *result.value;
+    return test::parse_valid_scene(text);
 }
 
-// One renderer for the whole suite: creating a context per test would dominate the run time.
-class SceneRenderer : public ::testing::Test {
+class SceneRenderer : public test::shared_renderer_test {
 protected:
-    static void SetUpTestSuite() {
-        shared_ = new renderer::scene_renderer(renderer::gl_context::create());
-    }
-    static void TearDownTestSuite() {
-        delete shared_;
-        shared_ = nullptr;
-    }
-    renderer::scene_renderer& r() { return *shared_; }
+    renderer::scene_renderer& r() { return shared_renderer(); }
 
     renderer::image render(const protocol::scene& scene, bool float_samples = false) {
         auto result = r().render(scene, {.float_samples = float_samples});
@@ -82,11 +70,7 @@ protected:
         }
         return worst;
     }
-
-    static renderer::scene_renderer* shared_;
 };
-
-renderer::scene_renderer* SceneRenderer::shared_ = nullptr;
 
 // Every shading model x light kind x projection x transform kind of the PyTorch3D-style matrix,
 // each per-vertex colour within 1/255 of the double-precision reference.
