@@ -209,11 +209,13 @@ std::vector<hard_case> hard_cases() {
                   R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.5, 0.5, 0.5], "shininess": 0})")},
         // Huge exponents: a highlight narrower than a pixel.
         {"shininess 1e4",
-         on_floor(R"({"position": [0.5, 2, 1, 1]})",
-                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e4})")},
+         on_floor(
+             R"({"position": [0.5, 2, 1, 1]})",
+             R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e4})")},
         {"shininess 1e6",
-         on_floor(R"({"position": [0.5, 2, 1, 1]})",
-                  R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e6})")},
+         on_floor(
+             R"({"position": [0.5, 2, 1, 1]})",
+             R"({"diffuse": [0.3, 0.3, 0.3], "specular": [0.6, 0.6, 0.6], "shininess": 1e6})")},
         // Spots: cutoff 0, 90 and 180, exponents 0 and 1000.
         // Cutoff 0 lights only the points exactly on the axis: none of the pixel centres or
         // vertices here (on the axis itself float and double may disagree: it is the edge of
