@@ -224,6 +224,13 @@ std::vector<hard_case> hard_cases() {
          on_floor(
              R"({"position": [0.1, 3, 0.05, 1], "spot": {"direction": [0, -1, 0], "cutoff": 0}})",
              shiny)},
+        {"spot cutoff 0, exponent 1000",
+         on_floor(
+             R"({"position": [0.1, 3, 0.05, 1], "spot": {"direction": [0, -1, 0], "cutoff": 0, "exponent": 1000}})",
+             shiny)},
+        {"spot cutoff 180, exponent 0 (no cone: no spot)",
+         on_floor(R"({"position": [1, 2, 2, 1], "spot": {"direction": [0, -1, 0], "cutoff": 180}})",
+                  shiny)},
         {"spot cutoff 90, exponent 0",
          on_floor(
              R"({"position": [0.5, 1.5, 0.5, 1], "spot": {"direction": [0, -1, 0], "cutoff": 90}})",
@@ -275,6 +282,23 @@ std::vector<hard_case> hard_cases() {
          on_floor(
              R"({"position": [0, 3, 0, 1], "ambient": [0.1, 0.1, 0.1]}, {"position": [2, -3, 0, 1], "diffuse": [0, 0, 1]})",
              shiny, R"("eye": [0.5, -3, 4], "at": [0, 0, 0])")},
+        // near 1e-4, far 1e6: two planes 1e-3 apart at a distance of 100; the nearer one
+        // everywhere (reversed-Z float depth).
+        {"near 1e-4, far 1e6, surfaces 1e-3 apart at 100",
+         R"({"image": {"width": 64, "height": 64}, "camera": {"near": 1e-4, "far": 1e6},
+             "lights": [{"position": [0.2, 0.3, 1, 0]}],
+             "objects": [{"mesh": {"plane": {"size": [400, 400]}}, "material": {"diffuse": [0.2, 0.9, 0.2]},
+                          "transform": [{"translate": [0, 0, -97.001]}, {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]},
+                         {"mesh": {"plane": {"size": [400, 400]}}, "material": {"diffuse": [0.9, 0.2, 0.2]},
+                          "transform": [{"translate": [0, 0, -97]}, {"rotate": {"angle": 90, "axis": [1, 0, 0]}}]}]})"},
+        // The whole scene moved by 1e7 (camera, light, object): against its own exact truth.
+        {"a scene moved by 1e7",
+         R"({"image": {"width": 128, "height": 128},
+             "camera": {"eye": [10000000, 10000000.5, 10000003], "at": [10000000, 10000000, 10000000]},
+             "lights": [{"position": [10000001, 10000002, 10000003, 1], "specular": [1, 1, 1]}],
+             "objects": [{"mesh": {"sphere": {"slices": 192, "stacks": 96}},
+                          "material": {"diffuse": [1, 0.8, 0], "specular": [1, 1, 1], "shininess": 40},
+                          "transform": [{"translate": [10000000, 10000000, 10000000]}]}]})"},
     };
 }
 
