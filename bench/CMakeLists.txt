@@ -8,3 +8,9 @@ halfway_target_defaults(bench_png_encode)
 add_executable(bench_speed_vs_error speed_vs_error.cpp)
 target_link_libraries(bench_speed_vs_error PRIVATE halfway::renderer halfway_test_support)
 halfway_target_defaults(bench_speed_vs_error)
+
+# The in-process bound of issue 6: parse, render, read back, encode per standard scene
+# (docs/performance.md).
+add_executable(bench_pipeline pipeline.cpp)
+target_link_libraries(bench_pipeline PRIVATE halfway::renderer)
+halfway_target_defaults(bench_pipeline)
