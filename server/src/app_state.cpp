@@ -23,7 +23,7 @@ app_state::app_state(server_config configuration)
       jobs({.retention = std::chrono::seconds(config.limits.result_retention_s),
             .bytes = config.limits.result_retention_bytes},
            metrics),
-      queue(config.limits.queue_capacity),
+      results(config.result_cache_bytes), queue(config.limits.queue_capacity),
       workers(queue, config.workers, worker_options_of(config), metrics) {
     std::random_device entropy;
     char prefix[9];

@@ -120,6 +120,13 @@ std::vector<option> make_options() {
                                return std::string();
                            }});
     }
+    options.push_back({"result-cache-bytes",
+                       "bytes of finished /v1/render images kept by ETag, answered without "
+                       "rendering (0: no cache)",
+                       std::to_string(defaults.result_cache_bytes),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.result_cache_bytes, std::uint64_t{0});
+                       }});
     using counter = std::uint32_t server::server_config::*;
     const std::tuple<const char*, const char*, counter> faults[] = {
         {"inject-context-loss-every",

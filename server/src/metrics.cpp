@@ -109,6 +109,11 @@ void metrics_registry::count_canary(bool passed) {
     ++(passed ? canaries_passed_ : canaries_failed_);
 }
 
+void metrics_registry::count_result_cache(bool hit) {
+    const std::lock_guard lock(mutex_);
+    ++(hit ? result_cache_hits_ : result_cache_misses_);
+}
+
 void metrics_registry::write_histogram(std::string& out, std::string_view name,
                                        std::string_view help, const histogram& values) {
     write_header(out, name, "histogram", help);
@@ -186,14 +191,24 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_header(out, "halfway_stored_jobs", "gauge", "/v1/jobs records, live and ended.");
     write_sample(out, "halfway_stored_jobs", "", std::to_string(gauges.stored_jobs));
 
+    write_header(out, "halfway_result_cache_bytes", "gauge",
+                 "Bytes charged by the /v1/render result cache (images, keys, overhead).");
+    write_sample(out, "halfway_result_cache_bytes", "", std::to_string(gauges.result_cache_bytes));
+
     write_header(out, "halfway_cache_hits_total", "counter",
-                 "Cache hits; program: a render found its shader program compiled.");
+                 "Cache hits; program: a render found its shader program compiled; result: a "
+                 "/v1/render answered from the result cache.");
     write_sample(out, "halfway_cache_hits_total", "cache=\"program\"",
                  std::to_string(program_cache_hits_));
+    write_sample(out, "halfway_cache_hits_total", "cache=\"result\"",
+                 std::to_string(result_cache_hits_));
     write_header(out, "halfway_cache_misses_total", "counter",
-                 "Cache misses; program: a render had to compile its shader program.");
+                 "Cache misses; program: a render had to compile its shader program; result: a "
+                 "/v1/render had to be rendered.");
     write_sample(out, "halfway_cache_misses_total", "cache=\"program\"",
                  std::to_string(program_cache_misses_));
+    write_sample(out, "halfway_cache_misses_total", "cache=\"result\"",
+                 std::to_string(result_cache_misses_));
     return out;
 }
 

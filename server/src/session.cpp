@@ -25,6 +25,8 @@ constexpr std::string_view image_suffix = "/image";
 constexpr std::string_view deadline_header = "Halfway-Deadline-Ms";
 // What "auto" slices and stacks became: "objects/0=146x73;predicted=0.81;max_error=1".
 constexpr std::string_view tessellation_header = "Halfway-Tessellation";
+// "hit" when a /v1/render was answered from the result cache, "miss" when it was rendered.
+constexpr std::string_view cache_header = "Halfway-Cache";
 constexpr std::array<std::string_view, 7> get_paths{
     "/healthz", "/readyz",         "/v1/info", "/v1/scene.schema.json", "/v1/default-scene.json",
     "/metrics", "/v1/openapi.json"};
@@ -319,6 +321,27 @@ void session::handle_render(const http::request<http::string_body>& request) {
         return;
     }
 
+    // The same ETag means the same bytes (protocol.md section 8): answer from the cache.
+    if (const auto hit = state_->results.find(accepted->etag)) {
+        state_->metrics.count_result_cache(true);
+        response answer{http::status::ok, version_};
+        answer.set(http::field::content_type, renderer::media_type(accepted->format));
+        answer.set(http::field::etag, accepted->etag);
+        answer.set("Server-Timing",
+                   "cache;dur=" + format_ms(std::chrono::duration<double, std::milli>(
+                                                std::chrono::steady_clock::now() - started_)
+                                                .count()));
+        answer.set(cache_header, "hit");
+        if (!hit->tessellation.empty()) {
+            answer.set(tessellation_header, hit->tessellation);
+        }
+        answer.body() = *hit->image;
+        answer.prepare_payload();
+        send(std::move(answer));
+        return;
+    }
+    state_->metrics.count_result_cache(false);
+
     const auto now = std::chrono::steady_clock::now();
     auto ticket = std::make_shared<job_ticket>(now + accepted->deadline);
     render_job job;
@@ -434,8 +457,11 @@ void session::on_render_done(job_outcome outcome, const std::shared_ptr<job_tick
     if (!outcome.tessellation.empty()) {
         answer.set(tessellation_header, outcome.tessellation);
     }
+    answer.set(cache_header, "miss");
     answer.body().assign(outcome.bytes.begin(), outcome.bytes.end());
     answer.prepare_payload();
+    state_->results.insert(
+        render_etag_, {std::make_shared<const std::string>(answer.body()), outcome.tessellation});
     finish_render(std::move(answer));
 }
 
@@ -631,7 +657,8 @@ void session::answer_get(std::string_view path, const http::request<http::string
                                                     .busy_workers = state_->workers.busy_count(),
                                                     .ready_workers = state_->workers.ready_count(),
                                                     .result_store_bytes = state_->jobs.bytes(now),
-                                                    .stored_jobs = state_->jobs.size(now)});
+                                                    .stored_jobs = state_->jobs.size(now),
+                                                    .result_cache_bytes = state_->results.bytes()});
         answer.prepare_payload();
     } else if (path == "/v1/openapi.json") {
         answer = response{http::status::ok, version_};

@@ -47,12 +47,14 @@ def check(condition, what, extra=""):
 class Daemon:
     """One halfwayd process; its stderr (the request log) goes to a temporary file."""
 
-    def __init__(self, binary, *args, env_extra=None):
+    def __init__(self, binary, *args, env_extra=None, result_cache=False):
         self.log = tempfile.TemporaryFile()
         env = dict(os.environ)
         env.update(env_extra or {})
-        self.process = subprocess.Popen([binary, "--port", "0", *args], stdout=subprocess.PIPE,
-                                        stderr=self.log, env=env)
+        # Without the result cache unless asked: most checks count renders of repeated scenes.
+        cache = [] if result_cache else ["--result-cache-bytes=0"]
+        self.process = subprocess.Popen([binary, "--port", "0", *cache, *args],
+                                        stdout=subprocess.PIPE, stderr=self.log, env=env)
         line = [None]
 
         def read_first_line():
@@ -1025,6 +1027,50 @@ def check_canary_and_restart(binary, halfway, default_scene, scratch):
         check(daemon.stop() == 0, "canary daemon exits 0")
 
 
+def check_result_cache(binary, halfway, default_scene, scratch):
+    """An identical /v1/render is answered from the result cache: the same bytes and ETag."""
+    expected = offline_render(halfway, default_scene, scratch, "cache")
+    daemon = Daemon(binary, "--workers=1", result_cache=True)
+    try:
+        before = scrape(daemon, "cache before")
+        first = daemon.render(default_scene)
+        second = daemon.render(json.dumps(json.loads(default_scene), indent=3))  # respelled
+        check(first[0] == 200 and first[2] == expected and first[1].get("halfway-cache") == "miss",
+              "cache: the first render is a miss", first[1].get("halfway-cache"))
+        check(second[0] == 200 and second[2] == expected and
+              second[1].get("halfway-cache") == "hit",
+              "cache: a respelled repeat is a hit with the same bytes",
+              second[1].get("halfway-cache"))
+        check(second[1].get("etag") == first[1].get("etag"), "cache: the same ETag")
+        check(re.fullmatch(r"cache;dur=[\d.]+", second[1].get("server-timing", "")) is not None,
+              "cache: Server-Timing says cache", second[1].get("server-timing"))
+        tiff = daemon.render(default_scene, {"Accept": "image/tiff"})
+        check(tiff[1].get("halfway-cache") == "miss", "cache: another format is another entry")
+        after = scrape(daemon, "cache after")
+
+        def moved(name, **labels):
+            return metric(after, name, **labels) - metric(before, name, **labels)
+
+        check(moved("halfway_cache_hits_total", cache="result") == 1 and
+              moved("halfway_cache_misses_total", cache="result") == 2,
+              "cache: /metrics counts 1 hit and 2 misses")
+        check(moved("halfway_jobs_total", status="done") == 2, "cache: a hit is no job")
+        check(metric(after, "halfway_result_cache_bytes") >= len(expected) + len(tiff[2]) + 512,
+              "cache: result_cache_bytes counts both", metric(after, "halfway_result_cache_bytes"))
+    finally:
+        check(daemon.stop() == 0, "cache daemon exits 0")
+    # A budget smaller than the image keeps nothing.
+    daemon = Daemon(binary, "--workers=1", "--result-cache-bytes=1000", result_cache=True)
+    try:
+        daemon.render(default_scene)
+        check(daemon.render(default_scene)[1].get("halfway-cache") == "miss",
+              "cache: an image past the budget is not kept")
+        check(metric(scrape(daemon, "small cache"), "halfway_result_cache_bytes") == 0,
+              "cache: nothing charged")
+    finally:
+        daemon.stop()
+
+
 def check_static(binary, default_scene, scratch):
     web = os.path.join(ROOT, "clients", "web")
     with open(os.path.join(web, "index.html"), "rb") as file:
@@ -1100,6 +1146,7 @@ def main():
         check_retention(binary, halfway, scratch)
         check_deadlines_and_disconnect(binary, halfway, default_scene, scratch)
         check_canary_and_restart(binary, halfway, default_scene, scratch)
+        check_result_cache(binary, halfway, default_scene, scratch)
     check_queue_full_and_drain(binary)
     print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if failed else 0

@@ -3,6 +3,7 @@
 #include <halfway/server/job_queue.hpp>
 #include <halfway/server/job_store.hpp>
 #include <halfway/server/metrics.hpp>
+#include <halfway/server/result_cache.hpp>
 #include <halfway/server/server_config.hpp>
 #include <halfway/server/worker_pool.hpp>
 
@@ -36,6 +37,8 @@ public:
     metrics_registry metrics;
     // The jobs of /v1/jobs; thread-safe (job_store.hpp).
     job_store jobs;
+    // Finished /v1/render images by ETag; thread-safe (result_cache.hpp).
+    result_cache results;
     job_queue queue;
     worker_pool workers;
 

@@ -23,6 +23,7 @@ struct metrics_gauges {
     unsigned ready_workers = 0;
     std::uint64_t result_store_bytes = 0; // job_store::bytes()
     std::size_t stored_jobs = 0;          // job_store::size(): /v1/jobs records, live and ended
+    std::uint64_t result_cache_bytes = 0; // result_cache::bytes()
 };
 
 // Threading: requests and rejected jobs are counted on the I/O thread, finished jobs on the
@@ -60,6 +61,8 @@ public:
     void count_worker_restart();
     // One canary render (app_state.hpp): it matched the expected pixels or not.
     void count_canary(bool passed);
+    // A /v1/render looked up in the result cache (result_cache.hpp).
+    void count_result_cache(bool hit);
 
     // The whole exposition, for the gauges given.
     std::string exposition(const metrics_gauges& gauges) const;
@@ -88,6 +91,8 @@ private:
     std::uint64_t canaries_failed_ = 0;
     std::uint64_t program_cache_hits_ = 0;
     std::uint64_t program_cache_misses_ = 0;
+    std::uint64_t result_cache_hits_ = 0;
+    std::uint64_t result_cache_misses_ = 0;
     histogram queue_wait_;
     histogram render_;
     histogram encode_;

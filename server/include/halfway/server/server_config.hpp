@@ -23,6 +23,7 @@ struct server_config {
     std::chrono::milliseconds write_timeout{30'000};   // writing one response
     std::chrono::milliseconds drain_timeout{30'000};   // SIGTERM: queued and running jobs
     std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
+    std::uint64_t result_cache_bytes = 64ull << 20;    // /v1/render results by ETag; 0: none
 
     // Testing aids for the worker replacement and readiness paths (worker_options); 0 = off.
     std::uint32_t inject_context_loss_every = 0;
