@@ -7,4 +7,5 @@ halfway_add_gtest(server_test TIER unit
         job_queue_test.cpp
         job_store_test.cpp
         job_ticket_test.cpp
+        result_cache_test.cpp
     LIBS halfway::server)
