@@ -29,8 +29,9 @@ ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)),
 
 
 def start_daemon(binary):
-    process = subprocess.Popen([binary, "--port", "0", "--workers", "1"], stdout=subprocess.PIPE,
-                               stderr=subprocess.DEVNULL)
+    # No result cache: every POST must render, or the repeats would time cache hits.
+    process = subprocess.Popen([binary, "--port", "0", "--workers", "1", "--result-cache-bytes=0"],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     line = process.stdout.readline().decode()
     match = re.fullmatch(r"listening on http://([\d.]+):(\d+)\n", line)
     if not match:
