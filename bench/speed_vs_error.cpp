@@ -232,7 +232,7 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
     std::printf("scene,primitive,shading,model,shininess,size,auto_slices,auto_stacks,predicted,"
                 "capped,achieved_max,auto_ms,smallest_fixed_slices\n");
     struct row {
-        std::string fixed_text; // the scene with a placeholder to fill per fixed value
+        std::string text; // the scene as generated, "auto" included
         double auto_ms = 0;
         bool within = false;
         bool capped = false;
@@ -253,7 +253,6 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
         return test::measure_error(truth, measured.picture->samples_float).p999_levels;
     };
     for (int i = 0; i < count; ++i) {
-        std::mt19937 state = random;
         const std::string text = random_scene(random, R"({"slices": "auto", "stacks": "auto"})");
         auto parsed = protocol::parse_scene(text);
         if (!parsed.value) {
@@ -286,9 +285,8 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
                     scene.objects[0].surface.shininess, scene.image.width, c.slices, c.stacks,
                     c.predicted_max_error, r.capped ? 1 : 0, max_error, r.auto_ms, r.needed);
         std::fflush(stdout);
-        r.fixed_text = text;
+        r.text = text;
         rows.push_back(r);
-        (void)state;
     }
     // The one fixed tessellation that meets the budget everywhere (the largest needed; the
     // ladder's top where some scene needs more), and what it costs on every scene.
@@ -307,7 +305,7 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
     std::size_t uncapped = 0;
     std::size_t uncapped_within = 0;
     for (const auto& r : rows) {
-        auto parsed = protocol::parse_scene(r.fixed_text);
+        auto parsed = protocol::parse_scene(r.text);
         const protocol::scene fixed = with_fixed_tessellation(*parsed.value, everywhere);
         fixed_total += render_ms(fixed);
         auto_total += r.auto_ms;

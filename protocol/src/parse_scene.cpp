@@ -383,7 +383,7 @@ private:
             slices = 1024;
         }
         if (automatic.stacks) {
-            stacks = automatic.slices ? 512 : std::max<std::uint32_t>(min_stacks, 2 * 256);
+            stacks = 512;
         }
         while (std::uint64_t{slices} * stacks > bounds_.max_tessellation &&
                ((automatic.slices && slices / 2 >= min_slices) ||
