@@ -14,3 +14,18 @@ halfway_target_defaults(bench_speed_vs_error)
 add_executable(bench_pipeline pipeline.cpp)
 target_link_libraries(bench_pipeline PRIVATE halfway::renderer)
 halfway_target_defaults(bench_pipeline)
+
+# The end-to-end load generator of issue 6 (closed and open loop over keep-alive loopback);
+# bench/load.py starts halfwayd and drives it (docs/performance.md). Sockets only: Beast, no GL.
+find_package(Boost 1.81 REQUIRED)
+find_package(Threads REQUIRED)
+add_executable(bench_load load.cpp)
+target_link_libraries(bench_load PRIVATE Boost::headers Threads::Threads)
+halfway_target_defaults(bench_load)
+
+# Issue 6: parallel horizontal bands deflated into one zlib stream against the product's PNG
+# encoder, idle and under load (bench/png_bands.cpp).
+find_package(ZLIB REQUIRED)
+add_executable(bench_png_bands png_bands.cpp)
+target_link_libraries(bench_png_bands PRIVATE halfway::renderer PkgConfig::OpenImageIO ZLIB::ZLIB)
+halfway_target_defaults(bench_png_bands)

@@ -6,25 +6,32 @@
 //   S4  2048^2, sphere 256x128
 //
 //   build/bench/bench_pipeline [REPEATS]        (default 9)
+//   build/bench/bench_pipeline --bound SCENE [THREADS] [SECONDS] [WINDOWS]
 //
-// Prints one markdown table (docs/performance.md) and the ratios measured in this one run:
-// encode over render, the whole pipeline's rate, and cost growth against pixels (S1 -> S4's
-// image, same scene) and against triangles (the default scene at 64x32 ... 1024x512).
+// The first prints one markdown table (docs/performance.md) and the ratios measured in this one
+// run: encode over render, the whole pipeline's rate, and cost growth against pixels (S1 -> S4's
+// image, same scene) and against triangles (the default scene at 64x32 ... 1024x512). The second
+// is the bound's throughput with THREADS renderers at once (bench/load.py runs it).
+
+#include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
 
+namespace bench = halfway::bench;
 namespace protocol = halfway::protocol;
 namespace renderer = halfway::renderer;
 
@@ -37,66 +44,6 @@ double ms_since(clock_type::time_point start) {
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
-}
-
-std::string s2() {
-    return R"({"image": {"width": 1024, "height": 1024},
-        "lights": [{"position": [1, 2, 3, 1], "specular": [1, 1, 1]},
-                   {"position": [-2, 1, 1, 0], "diffuse": [0.3, 0.4, 1]},
-                   {"position": [0, 3, 0, 1], "spot": {"direction": [0, -1, 0], "cutoff": 30, "exponent": 4}},
-                   {"position": [0, 0, 5, 1], "attenuation": [1, 0.1, 0.01], "diffuse": [0.4, 0.4, 0.4]}],
-        "objects": [{"mesh": {"sphere": {"slices": 64, "stacks": 32}}, "transform": [{"translate": [-0.6, 0, 0]}, {"scale": [0.5, 0.5, 0.5]}],
-                     "material": {"diffuse": [1, 0.8, 0], "specular": [1, 1, 1], "shininess": 60}},
-                    {"mesh": {"torus": {}}, "transform": [{"translate": [0.6, 0, 0]}, {"rotate": {"angle": 60, "axis": [1, 0, 0]}}, {"scale": [0.6, 0.6, 0.6]}],
-                     "material": {"diffuse": [0.2, 0.6, 1], "specular": [1, 1, 1], "shininess": 20}},
-                    {"mesh": {"plane": {"size": [6, 6]}}, "transform": [{"translate": [0, -0.7, 0]}],
-                     "material": {"diffuse": [0.6, 0.6, 0.6]}}]})";
-}
-
-// A rippled grid of n x n vertices, 2 (n - 1)^2 triangles: n = 317 gives 200,000.
-std::string s3(int n = 317) {
-    std::string positions;
-    std::string triangles;
-    positions.reserve(std::size_t(n) * n * 30);
-    char number[64];
-    for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < n; ++j) {
-            const double x = -1 + 2.0 * j / (n - 1);
-            const double y = -1 + 2.0 * i / (n - 1);
-            const double z = 0.05 * std::sin(12 * x) * std::cos(12 * y);
-            std::snprintf(number, sizeof number, "%s%.5f,%.5f,%.5f", positions.empty() ? "" : ",",
-                          x, y, z);
-            positions += number;
-        }
-    }
-    for (int i = 0; i + 1 < n; ++i) {
-        for (int j = 0; j + 1 < n; ++j) {
-            const int a = i * n + j;
-            const int b = a + 1;
-            const int c = a + n;
-            const int d = c + 1;
-            std::snprintf(number, sizeof number, "%s%d,%d,%d,%d,%d,%d",
-                          triangles.empty() ? "" : ",", a, b, d, a, d, c);
-            triangles += number;
-        }
-    }
-    return R"({"image": {"width": 512, "height": 512},
-        "camera": {"eye": [0, -1.5, 2.5]},
-        "lights": [{"position": [1, 2, 3, 1], "specular": [1, 1, 1]}],
-        "objects": [{"mesh": {"positions": [)" +
-           positions + R"(], "triangles": [)" + triangles + R"(]},
-                     "material": {"diffuse": [0.7, 0.6, 0.5], "specular": [0.5, 0.5, 0.5], "shininess": 30}}]})";
-}
-
-// The default scene's sphere, light and material at another size and tessellation.
-std::string sphere_scene(int size, int slices) {
-    char out[1024];
-    std::snprintf(out, sizeof out, R"({"image": {"width": %d, "height": %d},
-        "lights": [{"position": [1, 2, 3, 1], "ambient": [1, 0, 0, 1], "diffuse": [1, 0, 0, 1], "specular": [1, 0, 0, 1]}],
-        "materials": {"gold": {"ambient": [0.2, 0.2, 0.2, 1], "diffuse": [1, 0.8, 0, 1], "specular": [1, 1, 1, 1], "shininess": 100}},
-        "objects": [{"mesh": {"sphere": {"radius": 1, "slices": %d, "stacks": %d}}, "material": "gold"}]})",
-                  size, size, slices, slices / 2);
-    return out;
 }
 
 struct stages {
@@ -135,9 +82,92 @@ stages measure(renderer::scene_renderer& r, const std::string& text, int repeats
     return out;
 }
 
+// The bound at a worker count: `threads` renderers, each on its own thread with its own
+// context as halfwayd's workers are, parse -> render -> read back -> encode a different
+// request of `scene` each time, without pause. After a warm-up second, completions are counted
+// in `windows` consecutive windows of `seconds` each; prints each window's rate and their
+// median, the figure bench/load.py sets end-to-end throughput against.
+int run_bound(const std::string& scene, unsigned threads, double seconds, int windows) {
+    const bench::scene_text text = bench::standard_scene(scene);
+    if (text.before.empty()) {
+        std::fprintf(stderr, "bench_pipeline: unknown scene %s (s1 ... s4)\n", scene.c_str());
+        return 2;
+    }
+    std::atomic<std::uint64_t> next_request{0};
+    std::vector<std::atomic<std::uint64_t>> completed(static_cast<std::size_t>(windows));
+    std::atomic<unsigned> ready{0};
+    std::atomic<bool> failed{false};
+    clock_type::time_point start{};
+    std::atomic<bool> started{false};
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < threads; ++t) {
+        pool.emplace_back([&] {
+            renderer::scene_renderer r(renderer::gl_context::create());
+            const auto one = [&] {
+                const auto parsed = protocol::parse_scene(text.request(next_request++));
+                auto rendered = r.render(*parsed.value);
+                if (!rendered.picture) {
+                    failed = true;
+                    return;
+                }
+                renderer::encode(*rendered.picture, renderer::image_format::png,
+                                 parsed.value->output.compression);
+            };
+            one(); // compiles the program, sizes the framebuffer
+            ++ready;
+            while (!started) {
+                std::this_thread::yield();
+            }
+            while (!failed) {
+                one();
+                const double at = std::chrono::duration<double>(clock_type::now() - start).count();
+                const int window = static_cast<int>(std::floor((at - 1.0) / seconds));
+                if (window >= windows) {
+                    break;
+                }
+                if (window >= 0) {
+                    ++completed[static_cast<std::size_t>(window)];
+                }
+            }
+        });
+    }
+    while (ready < threads) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    start = clock_type::now();
+    started = true;
+    for (auto& thread : pool) {
+        thread.join();
+    }
+    if (failed) {
+        std::fprintf(stderr, "bench_pipeline: a render failed\n");
+        return 1;
+    }
+    std::vector<double> rates;
+    std::printf("bound %s threads=%u LP_NUM_THREADS=%s windows:", scene.c_str(), threads,
+                std::getenv("LP_NUM_THREADS") ? std::getenv("LP_NUM_THREADS") : "(unset)");
+    for (const auto& count : completed) {
+        rates.push_back(double(count) / seconds);
+        std::printf(" %.1f", rates.back());
+    }
+    std::printf(" renders/s; median %.1f\n", median(rates));
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
+    if (argc > 1 && std::string(argv[1]) == "--bound") {
+        if (argc < 3) {
+            std::fprintf(stderr, "usage: bench_pipeline --bound s1|s2|s3|s4 [THREADS] [SECONDS] "
+                                 "[WINDOWS]\n");
+            return 2;
+        }
+        const unsigned threads = argc > 3 ? unsigned(std::max(1, std::atoi(argv[3]))) : 1;
+        const double seconds = argc > 4 ? std::max(0.1, std::atof(argv[4])) : 2.0;
+        const int windows = argc > 5 ? std::max(1, std::atoi(argv[5])) : 5;
+        return run_bound(argv[2], threads, seconds, windows);
+    }
     const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 9;
     renderer::scene_renderer r(renderer::gl_context::create());
     std::printf("GL: %s; medians of %d after one warm-up run\n\n", r.info().gl_renderer.c_str(),
@@ -146,10 +176,11 @@ int main(int argc, char** argv) {
         const char* name;
         std::string text;
     };
-    const std::vector<named> scenes{{"S1 512², sphere 64×32, 1 light", sphere_scene(512, 64)},
-                                    {"S2 1024², 3 objects, 4 lights (spot)", s2()},
-                                    {"S3 512², 200k-triangle mesh", s3()},
-                                    {"S4 2048², sphere 256×128", sphere_scene(2048, 256)}};
+    const std::vector<named> scenes{
+        {"S1 512², sphere 64×32, 1 light", bench::s1().request(0)},
+        {"S2 1024², 3 objects, 4 lights (spot)", bench::s2().request(0)},
+        {"S3 512², 200k-triangle mesh", bench::s3().request(0)},
+        {"S4 2048², sphere 256×128", bench::s4().request(0)}};
     std::printf("| scene | body KB | parse ms | render ms | read-back ms | encode ms | total ms | "
                 "renders/s | PNG KB | encode / (render + read-back) |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
@@ -176,7 +207,7 @@ int main(int argc, char** argv) {
     std::vector<std::pair<double, double>> by_pixels;
     std::printf("\n| image | pixels | render + read-back ms | encode ms |\n|---|---|---|---|\n");
     for (const int size : {256, 512, 1024, 2048}) {
-        const auto s = measure(r, sphere_scene(size, 64), repeats);
+        const auto s = measure(r, bench::sphere_scene(size, 64).request(0), repeats);
         by_pixels.push_back({double(size) * size, s.render + s.readback});
         std::printf("| %d² | %d | %.2f | %.2f |\n", size, size * size, s.render + s.readback,
                     s.encode);
@@ -184,7 +215,7 @@ int main(int argc, char** argv) {
     std::vector<std::pair<double, double>> by_triangles;
     std::printf("\n| tessellation | triangles | render + read-back ms |\n|---|---|---|\n");
     for (const int slices : {64, 128, 256, 512, 1024}) {
-        const auto s = measure(r, sphere_scene(512, slices), repeats);
+        const auto s = measure(r, bench::sphere_scene(512, slices).request(0), repeats);
         const double triangles = 2.0 * slices * (slices / 2 - 1);
         by_triangles.push_back({triangles, s.render + s.readback});
         std::printf("| %d×%d | %.0f | %.2f |\n", slices, slices / 2, triangles,

@@ -1,0 +1,158 @@
+#!/usr/bin/python3
+"""End-to-end load through halfwayd against the in-process bound, one command, one run.
+
+For one configuration (scene, worker count, LP_NUM_THREADS) it measures, side by side:
+  - the in-process bound at that worker count: `bench_pipeline --bound` (as many renderers on
+    their own threads, parse -> render -> read back -> encode without pause);
+  - closed loop through a daemon started with those settings: `bench_load --closed C` for C in
+    1, 2, 4, 8, 16 (keep-alive loopback, every request a different scene so nothing is cached);
+  - open loop at fixed arrival rates, a share of the highest closed-loop throughput:
+    `bench_load --rate R` (latency from each request's due time: no coordinated omission).
+Each point is the median of --runs runs. Prints markdown tables and the ratios: end-to-end over
+the bound (at concurrency 4 and at the best concurrency) and open-loop p99 over p50 at 70%.
+
+  bench/load.py [--scene s1] [--workers 2] [--lp 1] [--runs 5] [--seconds 2]
+  bench/load.py --sweep [--scene s1]      worker count x LP_NUM_THREADS, closed loop 4 and 8
+
+The daemon runs with --result-cache-bytes=0; requests differ anyway (bench/standard_scenes.hpp).
+"""
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+
+def environment(lp):
+    env = dict(os.environ)
+    env["LP_NUM_THREADS"] = str(lp)
+    return env
+
+
+def bound(build, scene, workers, lp, seconds, runs):
+    out = subprocess.run([os.path.join(build, "bench", "bench_pipeline"), "--bound", scene,
+                          str(workers), str(seconds), str(runs)],
+                         env=environment(lp), check=True, capture_output=True, text=True).stdout
+    return float(re.search(r"median ([0-9.]+)", out).group(1))
+
+
+class Daemon:
+    def __init__(self, build, workers, lp, extra=()):
+        self.process = subprocess.Popen(
+            [os.path.join(build, "server", "halfwayd"), "--port", "0", "--workers", str(workers),
+             "--result-cache-bytes=0", *extra],
+            env=environment(lp), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        self.port = int(re.search(r":(\d+)\n", self.process.stdout.readline().decode()).group(1))
+
+    def close(self):
+        self.process.terminate()
+        self.process.wait(30)
+
+
+def load(build, port, scene, seconds, closed=None, rate=None):
+    command = [os.path.join(build, "bench", "bench_load"), "--port", str(port), "--scene", scene,
+               "--seconds", str(seconds), "--warmup", "0.5"]
+    command += ["--closed", str(closed)] if closed else ["--rate", f"{rate:.3f}"]
+    return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+
+
+def median_of(results, key):
+    values = [r[key] for r in results if r[key] is not None]
+    return statistics.median(values) if values else float("nan")
+
+
+def errors_of(results):
+    bad = sum(count for r in results for status, count in r["statuses"].items() if status != "200")
+    return bad + sum(r["failed"] for r in results)
+
+
+def sweep(arguments):
+    print("| workers | LP_NUM_THREADS | bound renders/s | closed 4 req/s | closed 8 req/s | "
+          "closed 4 / bound | p50 ms at 4 |")
+    print("|---|---|---|---|---|---|---|")
+    for workers in (1, 2, 3, 4):
+        for lp in (1, 2):
+            b = bound(arguments.build, arguments.scene, workers, lp, arguments.seconds,
+                      arguments.runs)
+            daemon = Daemon(arguments.build, workers, lp)
+            try:
+                four = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 4)
+                        for _ in range(arguments.runs)]
+                eight = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 8)
+                         for _ in range(arguments.runs)]
+            finally:
+                daemon.close()
+            t4 = median_of(four, "throughput")
+            print(f"| {workers} | {lp} | {b:.1f} | {t4:.1f} | {median_of(eight, 'throughput'):.1f}"
+                  f" | {t4 / b:.2f} | {median_of(four, 'p50_ms'):.1f} |", flush=True)
+
+
+def report(arguments):
+    b = bound(arguments.build, arguments.scene, arguments.workers, arguments.lp,
+              arguments.seconds, arguments.runs)
+    print(f"{arguments.scene}, {arguments.workers} worker(s), LP_NUM_THREADS={arguments.lp}, "
+          f"medians of {arguments.runs} runs of {arguments.seconds} s\n")
+    print(f"in-process bound at {arguments.workers} renderer thread(s): {b:.1f} renders/s\n")
+    daemon = Daemon(arguments.build, arguments.workers, arguments.lp)
+    try:
+        print("| closed loop C | req/s | / bound | p50 ms | p90 ms | p99 ms | max ms | errors |")
+        print("|---|---|---|---|---|---|---|---|")
+        best = 0
+        at_four = None
+        for c in (1, 2, 4, 8, 16):
+            runs = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, c)
+                    for _ in range(arguments.runs)]
+            t = median_of(runs, "throughput")
+            best = max(best, t)
+            if c == 4:
+                at_four = t
+            print(f"| {c} | {t:.1f} | {t / b:.2f} | {median_of(runs, 'p50_ms'):.1f} | "
+                  f"{median_of(runs, 'p90_ms'):.1f} | {median_of(runs, 'p99_ms'):.1f} | "
+                  f"{median_of(runs, 'max_ms'):.1f} | {errors_of(runs)} |", flush=True)
+        print("\n| open loop, share of best | rate req/s | achieved req/s | p50 ms | p90 ms | "
+              "p99 ms | p99.9 ms | max ms | p99 / p50 | errors | generator late ms |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        seventy = None
+        for share in (0.5, 0.7, 0.9):
+            rate = best * share
+            runs = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds + 1,
+                         rate=rate) for _ in range(arguments.runs)]
+            p50, p99 = median_of(runs, "p50_ms"), median_of(runs, "p99_ms")
+            if share == 0.7:
+                seventy = p99 / p50
+            print(f"| {share:.0%} | {rate:.1f} | {median_of(runs, 'throughput'):.1f} | {p50:.1f} | "
+                  f"{median_of(runs, 'p90_ms'):.1f} | {p99:.1f} | {median_of(runs, 'p999_ms'):.1f}"
+                  f" | {median_of(runs, 'max_ms'):.1f} | {p99 / p50:.2f} | {errors_of(runs)} | "
+                  f"{median_of(runs, 'late_ms'):.1f} |", flush=True)
+    finally:
+        daemon.close()
+    print(f"\nratios: end to end at concurrency 4 / bound = {at_four / b:.2f} (target >= 0.85); "
+          f"best / bound = {best / b:.2f}; open loop at 70%: p99 / p50 = {seventy:.2f} "
+          f"(target <= 3)")
+    return 0
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--build", default=os.path.join(ROOT, "build"))
+    parser.add_argument("--scene", default="s1", choices=["s1", "s2", "s3", "s4"])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--lp", type=int, default=1, help="LP_NUM_THREADS")
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--seconds", type=float, default=2)
+    parser.add_argument("--sweep", action="store_true")
+    arguments = parser.parse_args()
+    if arguments.sweep:
+        sweep(arguments)
+        return 0
+    return report(arguments)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
