@@ -13,6 +13,7 @@ add_library(halfway_server
     src/job_store.cpp
     src/listener.cpp
     src/metrics.cpp
+    src/render_flights.cpp
     src/result_cache.cpp
     src/server.cpp
     src/server_config.cpp

@@ -114,6 +114,11 @@ void metrics_registry::count_result_cache(bool hit) {
     ++(hit ? result_cache_hits_ : result_cache_misses_);
 }
 
+void metrics_registry::count_single_flight(bool joined) {
+    std::lock_guard lock(mutex_);
+    ++(joined ? flight_joins_ : flight_leads_);
+}
+
 void metrics_registry::write_histogram(std::string& out, std::string_view name,
                                        std::string_view help, const histogram& values) {
     write_header(out, name, "histogram", help);
@@ -197,18 +202,23 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
 
     write_header(out, "halfway_cache_hits_total", "counter",
                  "Cache hits; program: a render found its shader program compiled; result: a "
-                 "/v1/render answered from the result cache.");
+                 "/v1/render answered from the result cache; flight: a /v1/render that joined "
+                 "an identical render in flight.");
     write_sample(out, "halfway_cache_hits_total", "cache=\"program\"",
                  std::to_string(program_cache_hits_));
     write_sample(out, "halfway_cache_hits_total", "cache=\"result\"",
                  std::to_string(result_cache_hits_));
+    write_sample(out, "halfway_cache_hits_total", "cache=\"flight\"",
+                 std::to_string(flight_joins_));
     write_header(out, "halfway_cache_misses_total", "counter",
                  "Cache misses; program: a render had to compile its shader program; result: a "
-                 "/v1/render had to be rendered.");
+                 "/v1/render had to be rendered; flight: a /v1/render that led its own render.");
     write_sample(out, "halfway_cache_misses_total", "cache=\"program\"",
                  std::to_string(program_cache_misses_));
     write_sample(out, "halfway_cache_misses_total", "cache=\"result\"",
                  std::to_string(result_cache_misses_));
+    write_sample(out, "halfway_cache_misses_total", "cache=\"flight\"",
+                 std::to_string(flight_leads_));
     return out;
 }
 

@@ -295,17 +295,20 @@ session::accept_render_request(const http::request<http::string_body>& request) 
     return accepted;
 }
 
-void session::send_queue_refused() {
+response session::queue_refused_response() {
     state_->metrics.count_rejected();
-    const bool closed = state_->draining.load();
-    auto answer =
-        problem_response(protocol::error_code::queue_full,
-                         closed ? std::string("the daemon is shutting down")
+    auto answer = problem_response(
+        protocol::error_code::queue_full,
+        state_->draining.load() ? std::string("the daemon is shutting down")
                                 : "the render queue is full (" +
                                       std::to_string(state_->queue.capacity()) + " jobs waiting)",
-                         version_);
+        version_);
     answer.set(http::field::retry_after, "1");
-    send(std::move(answer), closed);
+    return answer;
+}
+
+void session::send_queue_refused() {
+    send(queue_refused_response(), state_->draining.load());
 }
 
 void session::handle_render(const http::request<http::string_body>& request) {
@@ -342,38 +345,97 @@ void session::handle_render(const http::request<http::string_body>& request) {
     }
     state_->metrics.count_result_cache(false);
 
-    const auto now = std::chrono::steady_clock::now();
-    auto ticket = std::make_shared<job_ticket>(now + accepted->deadline);
-    render_job job;
-    job.scene = std::move(accepted->scene);
-    job.format = accepted->format;
-    job.enqueued = now;
-    job.ticket = ticket;
-    // Runs on the worker thread and only posts: the session is touched on its strand alone.
-    // A weak hold: a session whose client went away is not kept alive by its job.
-    job.complete = [weak = weak_from_this(), executor = stream_.get_executor(),
-                    ticket](job_outcome outcome) {
-        net::post(executor, [weak, ticket, outcome = std::move(outcome)]() mutable {
-            if (const auto self = weak.lock()) {
-                self->on_render_done(std::move(outcome), ticket);
-            }
-        });
-    };
+    render_ticket_ =
+        std::make_shared<job_ticket>(std::chrono::steady_clock::now() + accepted->deadline);
+    render_etag_ = std::move(accepted->etag);
+    render_format_ = accepted->format;
+    render_deadline_ = accepted->deadline;
+    render_scene_ = std::move(accepted->scene);
     // Counted before the push: a worker may finish the job before try_push even returns.
     in_flight_.emplace(state_->renders_in_flight);
-    if (state_->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
+    if (!dispatch_render()) {
+        render_ticket_.reset();
         in_flight_.reset();
         send_queue_refused();
         return;
     }
-    render_ticket_ = std::move(ticket);
-    render_etag_ = std::move(accepted->etag);
-    render_format_ = accepted->format;
-    render_deadline_ = accepted->deadline;
     deadline_timer_.expires_at(render_ticket_->deadline());
     deadline_timer_.async_wait(
         beast::bind_front_handler(&session::on_render_deadline, shared_from_this()));
     do_watch();
+}
+
+bool session::dispatch_render() {
+    const auto executor = stream_.get_executor();
+    const auto ticket = render_ticket_;
+    // Landings and completions run on a worker thread (or the thread of whoever lands) and
+    // only post: the session is touched on its strand alone. Weak holds: a session whose
+    // client went away is kept alive by neither.
+    following_ =
+        state_->flights.join(render_etag_, [weak = weak_from_this(), executor,
+                                            ticket](std::shared_ptr<const job_outcome> outcome) {
+            net::post(executor, [weak, ticket, outcome = std::move(outcome)] {
+                if (const auto self = weak.lock()) {
+                    self->on_flight_landed(outcome, ticket);
+                }
+            });
+        });
+    state_->metrics.count_single_flight(following_);
+    if (following_) {
+        return true;
+    }
+    render_job job;
+    job.scene = std::move(*render_scene_);
+    render_scene_.reset();
+    job.format = render_format_;
+    job.enqueued = std::chrono::steady_clock::now();
+    job.ticket = ticket;
+    job.complete = [weak = weak_from_this(), executor, ticket, etag = render_etag_,
+                    flights = &state_->flights, results = &state_->results](job_outcome finished) {
+        auto outcome = std::make_shared<const job_outcome>(std::move(finished));
+        if (!outcome->error) {
+            // Cached before the flight lands, so that an identical request from now on finds
+            // the image in one place or the other.
+            results->insert(etag, {std::make_shared<const std::string>(outcome->bytes.begin(),
+                                                                       outcome->bytes.end()),
+                                   outcome->tessellation});
+        }
+        // A deadline is the leader's own; the followers' may be later.
+        flights->land(etag, outcome->error == protocol::error_code::deadline_exceeded ? nullptr
+                                                                                      : outcome);
+        net::post(executor, [weak, ticket, outcome] {
+            if (const auto self = weak.lock()) {
+                self->on_render_done(outcome, ticket);
+            }
+        });
+    };
+    if (state_->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
+        state_->flights.land(render_etag_, nullptr);
+        return false;
+    }
+    return true;
+}
+
+void session::on_flight_landed(const std::shared_ptr<const job_outcome>& outcome,
+                               const std::shared_ptr<job_ticket>& ticket) {
+    if (ticket != render_ticket_) {
+        return; // answered already (its deadline) or the client went away
+    }
+    if (!outcome) {
+        // The leader's job ended without an outcome to share: render for ourselves, within
+        // our own deadline, which keeps running.
+        if (!dispatch_render() && render_ticket_->try_finish(job_phase::cancelled)) {
+            finish_render(queue_refused_response());
+        }
+        return;
+    }
+    if (!render_ticket_->try_finish(outcome->error ? job_phase::failed : job_phase::done)) {
+        return;
+    }
+    const double waited =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
+            .count();
+    finish_render(outcome_response(*outcome, "joined", "flight;dur=" + format_ms(waited)));
 }
 
 void session::do_watch() {
@@ -408,8 +470,10 @@ void session::on_watch(beast::error_code ec, std::size_t bytes) {
     }
     // End of stream or a reset: the client has gone. Its job is cancelled unless it already
     // ended, and the connection closes now.
-    if (render_ticket_->try_finish(job_phase::cancelled)) {
+    // A follower's ticket was never a job: nothing to count, and its leader flies on.
+    if (render_ticket_->try_finish(job_phase::cancelled) && !following_) {
         state_->metrics.count_cancelled(metrics_registry::cancel_reason::disconnect);
+        state_->flights.land(render_etag_, nullptr);
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
@@ -418,6 +482,7 @@ void session::on_watch(beast::error_code ec, std::size_t bytes) {
                   " client went away: job cancelled\n")
               << std::flush;
     render_ticket_.reset();
+    render_scene_.reset();
     deadline_timer_.cancel();
     in_flight_.reset();
     beast::error_code ignored;
@@ -433,40 +498,48 @@ void session::on_render_deadline(beast::error_code ec) {
     if (!render_ticket_->try_finish(job_phase::deadline_exceeded)) {
         return;
     }
-    state_->metrics.count_deadline_exceeded();
+    if (!following_) {
+        state_->metrics.count_deadline_exceeded();
+        state_->flights.land(render_etag_, nullptr);
+    }
     finish_render(problem_response(protocol::error_code::deadline_exceeded,
                                    "queue wait plus render did not end within the deadline of " +
                                        std::to_string(render_deadline_.count()) + " ms",
                                    version_));
 }
 
-void session::on_render_done(job_outcome outcome, const std::shared_ptr<job_ticket>& ticket) {
+void session::on_render_done(const std::shared_ptr<const job_outcome>& outcome,
+                             const std::shared_ptr<job_ticket>& ticket) {
     if (ticket != render_ticket_) {
         return; // answered already (its deadline) or the client went away
     }
+    finish_render(outcome_response(*outcome, "miss",
+                                   "queue;dur=" + format_ms(outcome->queue_ms) +
+                                       ", render;dur=" + format_ms(outcome->render_ms) +
+                                       ", encode;dur=" + format_ms(outcome->encode_ms)));
+}
+
+response session::outcome_response(const job_outcome& outcome, std::string_view cache,
+                                   const std::string& timing) const {
     if (outcome.error) {
-        finish_render(problem_response(*outcome.error, outcome.detail, version_));
-        return;
+        return problem_response(*outcome.error, outcome.detail, version_);
     }
     response answer{http::status::ok, version_};
     answer.set(http::field::content_type, renderer::media_type(render_format_));
     answer.set(http::field::etag, render_etag_);
-    answer.set("Server-Timing", "queue;dur=" + format_ms(outcome.queue_ms) +
-                                    ", render;dur=" + format_ms(outcome.render_ms) +
-                                    ", encode;dur=" + format_ms(outcome.encode_ms));
+    answer.set("Server-Timing", timing);
     if (!outcome.tessellation.empty()) {
         answer.set(tessellation_header, outcome.tessellation);
     }
-    answer.set(cache_header, "miss");
+    answer.set(cache_header, cache);
     answer.body().assign(outcome.bytes.begin(), outcome.bytes.end());
     answer.prepare_payload();
-    state_->results.insert(
-        render_etag_, {std::make_shared<const std::string>(answer.body()), outcome.tessellation});
-    finish_render(std::move(answer));
+    return answer;
 }
 
 void session::finish_render(response answer) {
     render_ticket_.reset();
+    render_scene_.reset();
     deadline_timer_.cancel();
     if (watching_) {
         // A read is pending on the socket and the parser needs it back: cancel it and answer

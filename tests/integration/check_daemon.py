@@ -206,9 +206,9 @@ def wait_until(predicate, timeout=30, interval=0.02):
     return predicate()
 
 
-def slow_scene(slices=1024, stacks=1000):
+def slow_scene(slices=1024, stacks=1000, light_red=1.0):
     """About 2 s on llvmpipe on 2 cores: 2 M triangles at 2048 x 2048 with 4 samples."""
-    scene = json.loads(scene_with(2048, 2048, 4))
+    scene = json.loads(scene_with(2048, 2048, 4, light_red))
     scene["objects"][0]["mesh"]["sphere"] = {"slices": slices, "stacks": stacks}
     return json.dumps(scene)
 
@@ -618,15 +618,16 @@ def check_queue_full_and_drain(binary):
         results = []
         lock = threading.Lock()
 
-        def client():
+        def client(i):
+            # Five different scenes: identical ones would share one render (single flight).
             try:
-                result = daemon.render(slow)
+                result = daemon.render(scene_with(2048, 2048, 4, 0.5 + 0.1 * i))
             except Exception as error:  # noqa: BLE001 - reported as a failure below
                 result = (None, {}, str(error).encode())
             with lock:
                 results.append(result)
 
-        threads = [threading.Thread(target=client) for _ in range(5)]
+        threads = [threading.Thread(target=client, args=(i,)) for i in range(5)]
         for thread in threads:
             thread.start()
         # One job running and one waiting fill a queue of 1: readiness must say so meanwhile.
@@ -1071,6 +1072,85 @@ def check_result_cache(binary, halfway, default_scene, scratch):
         daemon.stop()
 
 
+def check_single_flight(binary, halfway, scratch):
+    """Identical scenes in flight at once are rendered once; every client gets the image."""
+    daemon = Daemon(binary, "--workers=1")
+
+    def scene(red):
+        return slow_scene(512, 500, red)
+
+    try:
+        first = scene(0.9)
+        expected = offline_render(halfway, first, scratch, "flight")
+        before = scrape(daemon, "flight before")
+        leader, leader_result = in_background(daemon.render, first)
+        check(wait_until(lambda: busy_workers(daemon) == 1, 10), "flight: the leader renders")
+        followers = [in_background(daemon.render, first) for _ in range(3)]
+        leader.join(60)
+        for thread, _ in followers:
+            thread.join(60)
+        status, headers, image = leader_result[0]
+        check(status == 200 and image == expected and headers.get("halfway-cache") == "miss",
+              "flight: the leader gets its image, a miss", (status, headers.get("halfway-cache")))
+        for i, (_, result) in enumerate(followers):
+            status, headers, image = result[0]
+            check(status == 200 and image == expected, f"flight: follower {i} gets the bytes",
+                  status)
+            check(headers.get("halfway-cache") == "joined" and
+                  re.fullmatch(r"flight;dur=[\d.]+", headers.get("server-timing", "")) is not None,
+                  f"flight: follower {i} says it joined",
+                  (headers.get("halfway-cache"), headers.get("server-timing")))
+            check(headers.get("etag") == leader_result[0][1].get("etag"),
+                  f"flight: follower {i} has the leader's ETag")
+        after = scrape(daemon, "flight after")
+
+        def moved(name, **labels):
+            return metric(after, name, **labels) - metric(before, name, **labels)
+
+        check(moved("halfway_jobs_total", status="done") == 1, "flight: four clients, one job",
+              moved("halfway_jobs_total", status="done"))
+        check(moved("halfway_cache_hits_total", cache="flight") == 3 and
+              moved("halfway_cache_misses_total", cache="flight") == 1,
+              "flight: /metrics counts 3 joins and 1 lead")
+
+        # A leader that goes away does not take its followers with it: the job is cancelled
+        # and a follower renders for itself.
+        second = scene(0.7)
+        expected = offline_render(halfway, second, scratch, "flight-2")
+        body = second.encode()
+        with socket.create_connection((daemon.host, daemon.port), timeout=10) as sock:
+            sock.sendall(b"POST /v1/render HTTP/1.1\r\nHost: x\r\n"
+                         b"Content-Type: application/json\r\n" +
+                         f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
+            check(wait_until(lambda: busy_workers(daemon) == 1, 10),
+                  "flight: the leader that will leave renders")
+            follower, follower_result = in_background(daemon.render, second)
+            check(wait_until(lambda: metric(scrape(daemon, "joined"), "halfway_cache_hits_total",
+                                            cache="flight") == 4, 10), "flight: a follower joined")
+        follower.join(60)
+        status, headers, image = follower_result[0]
+        check(status == 200 and image == expected and headers.get("halfway-cache") == "miss",
+              "flight: the follower of a leader that left renders for itself: the image, a miss",
+              (status, headers.get("halfway-cache")))
+        samples = scrape(daemon, "flight left")
+        check(metric(samples, "halfway_jobs_cancelled_total", reason="disconnect") == 1,
+              "flight: the leader's job counted cancelled")
+
+        # A deadline is the leader's own.
+        third = scene(0.5)
+        leader, leader_result = in_background(daemon.render, third, {"Halfway-Deadline-Ms": "300"})
+        check(wait_until(lambda: busy_workers(daemon) == 1, 10), "flight: the hasty leader runs")
+        status, headers, image = daemon.render(third)
+        leader.join(60)
+        problem(*leader_result[0], 504, "deadline_exceeded", "flight: the hasty leader")
+        check(status == 200 and image.startswith(PNG_SIGNATURE),
+              "flight: its follower with the default deadline gets the image", status)
+    finally:
+        check(daemon.stop() == 0, "flight daemon exits 0")
+        if failed:
+            print("--- halfwayd stderr (flight) ---\n" + daemon.stderr()[-3000:])
+
+
 def check_static(binary, default_scene, scratch):
     web = os.path.join(ROOT, "clients", "web")
     with open(os.path.join(web, "index.html"), "rb") as file:
@@ -1147,6 +1227,7 @@ def main():
         check_deadlines_and_disconnect(binary, halfway, default_scene, scratch)
         check_canary_and_restart(binary, halfway, default_scene, scratch)
         check_result_cache(binary, halfway, default_scene, scratch)
+        check_single_flight(binary, halfway, scratch)
     check_queue_full_and_drain(binary)
     print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if failed else 0

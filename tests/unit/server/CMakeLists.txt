@@ -1,5 +1,6 @@
 # The daemon's parts that need neither a socket nor a GL context: job tickets, the queue, the
-# job store's retention, Accept negotiation, the canary's pixel check.
+# job store's retention, Accept negotiation, the canary's pixel check,
+# single flight, the result cache.
 halfway_add_gtest(server_test TIER unit
     SOURCES
         canary_check_test.cpp
@@ -7,5 +8,6 @@ halfway_add_gtest(server_test TIER unit
         job_queue_test.cpp
         job_store_test.cpp
         job_ticket_test.cpp
+        render_flights_test.cpp
         result_cache_test.cpp
     LIBS halfway::server)

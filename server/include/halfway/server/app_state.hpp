@@ -3,6 +3,7 @@
 #include <halfway/server/job_queue.hpp>
 #include <halfway/server/job_store.hpp>
 #include <halfway/server/metrics.hpp>
+#include <halfway/server/render_flights.hpp>
 #include <halfway/server/result_cache.hpp>
 #include <halfway/server/server_config.hpp>
 #include <halfway/server/worker_pool.hpp>
@@ -39,6 +40,8 @@ public:
     job_store jobs;
     // Finished /v1/render images by ETag; thread-safe (result_cache.hpp).
     result_cache results;
+    // Identical /v1/render scenes in flight at once, rendered once; thread-safe.
+    render_flights flights;
     job_queue queue;
     worker_pool workers;
 

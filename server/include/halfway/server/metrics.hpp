@@ -63,6 +63,9 @@ public:
     void count_canary(bool passed);
     // A /v1/render looked up in the result cache (result_cache.hpp).
     void count_result_cache(bool hit);
+    // A /v1/render past the result cache: it joined an identical render in flight (hit) or
+    // led its own (miss); render_flights.hpp.
+    void count_single_flight(bool joined);
 
     // The whole exposition, for the gauges given.
     std::string exposition(const metrics_gauges& gauges) const;
@@ -93,6 +96,8 @@ private:
     std::uint64_t program_cache_misses_ = 0;
     std::uint64_t result_cache_hits_ = 0;
     std::uint64_t result_cache_misses_ = 0;
+    std::uint64_t flight_joins_ = 0;
+    std::uint64_t flight_leads_ = 0;
     histogram queue_wait_;
     histogram render_;
     histogram encode_;

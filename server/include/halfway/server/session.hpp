@@ -53,7 +53,20 @@ private:
     std::optional<render_request>
     accept_render_request(const http::request<http::string_body>& request);
     void handle_render(const http::request<http::string_body>& request);
-    void on_render_done(job_outcome outcome, const std::shared_ptr<job_ticket>& ticket);
+    // Renders render_scene_ for render_ticket_: follows an identical render in flight
+    // (render_flights.hpp), or leads one and queues its job. False when the queue refused the
+    // job; the caller answers 503 then.
+    bool dispatch_render();
+    void on_render_done(const std::shared_ptr<const job_outcome>& outcome,
+                        const std::shared_ptr<job_ticket>& ticket);
+    // A follower's landing: the leader's outcome, or null when it must render for itself.
+    void on_flight_landed(const std::shared_ptr<const job_outcome>& outcome,
+                          const std::shared_ptr<job_ticket>& ticket);
+    // 200 with the image of `outcome`, or its problem document; `cache` is Halfway-Cache's
+    // value and `timing` the Server-Timing header.
+    response outcome_response(const job_outcome& outcome, std::string_view cache,
+                              const std::string& timing) const;
+    response queue_refused_response();
     void on_render_deadline(beast::error_code ec);
     // Answers the pending render (its outcome or a 504), once the watch read has stopped.
     void finish_render(response answer);
@@ -106,8 +119,12 @@ private:
     std::chrono::steady_clock::time_point started_;
     std::optional<in_flight_token> in_flight_;
 
-    // The /v1/render job this session waits for; null when none.
+    // The /v1/render job this session waits for; null when none. A follower's ticket is its
+    // own (never queued): it decides only how this session's answer ends.
     std::shared_ptr<job_ticket> render_ticket_;
+    bool following_ = false;
+    // A follower's scene, kept in case the leader's job ends without an outcome to share.
+    std::optional<protocol::scene> render_scene_;
     std::string render_etag_;
     renderer::image_format render_format_ = renderer::image_format::png;
     std::chrono::milliseconds render_deadline_{0};
