@@ -6,7 +6,9 @@ add_library(halfway_protocol
     src/fault.cpp
     src/json_path.cpp
     src/limits.cpp
+    src/mesh_cache.cpp
     src/mesh_size.cpp
+    src/mesh_spans.cpp
     src/parse_scene.cpp
     src/sax_dom_builder.cpp
     src/sha256.cpp

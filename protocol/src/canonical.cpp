@@ -3,6 +3,9 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/sha256.hpp>
 
+#include <bit>
+#include <cstdint>
+
 namespace halfway::protocol {
 
 namespace {
@@ -67,7 +70,24 @@ json to_json(const light& l) {
     return out;
 }
 
+// Appends `value` as `bytes` little-endian bytes.
+void append_le(std::string& out, std::uint64_t value, int bytes) {
+    for (int i = 0; i < bytes; ++i) {
+        out += static_cast<char>((value >> (8 * i)) & 0xff);
+    }
+}
+
+void append_numbers(std::string& out, const std::vector<double>& values) {
+    append_le(out, values.size(), 8);
+    for (double v : values) {
+        append_le(out, std::bit_cast<std::uint64_t>(v == 0 ? 0.0 : v), 8);
+    }
+}
+
 struct mesh_to_json {
+    // content_hash's form: explicit meshes by their digest.
+    bool digests = false;
+
     // "auto" stays "auto" (with its max_error): what is resolved from it belongs to the
     // renderer, whose version is in every ETag.
     static void tessellation(json& out, std::uint32_t slices, std::uint32_t stacks,
@@ -111,6 +131,9 @@ struct mesh_to_json {
         return {{"torus", out}};
     }
     json operator()(const explicit_mesh& m) const {
+        if (digests) {
+            return {{"sha256", mesh_digest(m)}};
+        }
         json out{{"positions", numbers(m.positions)},
                  {"normals_mode", name_of(normals_mode_names, m.mode)}};
         if (m.normals) {
@@ -136,28 +159,26 @@ struct mesh_to_json {
     }
 };
 
-json to_json(const object& o) {
+json to_json(const object& o, bool digests) {
     json matrix = json::array();
     for (int column = 0; column < 4; ++column) {
         for (int row = 0; row < 4; ++row) {
             matrix.push_back(number(o.model[column][row]));
         }
     }
-    return {{"mesh", std::visit(mesh_to_json{}, o.shape)},
+    return {{"mesh", std::visit(mesh_to_json{digests}, o.shape)},
             {"material", to_json(o.surface)},
             {"transform", {{"matrix", std::move(matrix)}}}};
 }
 
-} // namespace
-
-json canonical_json(const scene& value) {
+json canonical_json(const scene& value, bool digests) {
     json lights = json::array();
     for (const auto& l : value.lights) {
         lights.push_back(to_json(l));
     }
     json objects = json::array();
     for (const auto& o : value.objects) {
-        objects.push_back(to_json(o));
+        objects.push_back(to_json(o, digests));
     }
     return {{"image",
              {{"width", value.image.width},
@@ -173,12 +194,43 @@ json canonical_json(const scene& value) {
             {"output", {{"compression", name_of(compression_names, value.output.compression)}}}};
 }
 
+} // namespace
+
+json canonical_json(const scene& value) {
+    return canonical_json(value, false);
+}
+
 std::string canonical_text(const scene& value) {
     return canonical_json(value).dump();
 }
 
 std::string content_hash(const scene& value) {
-    return "sha256:" + sha256_hex(canonical_text(value));
+    return "sha256:" + sha256_hex(canonical_json(value, true).dump());
+}
+
+std::string mesh_digest(const explicit_mesh& shape) {
+    if (!shape.digest.empty()) {
+        return shape.digest;
+    }
+    std::string bytes = "halfway explicit mesh 1";
+    bytes.reserve(bytes.size() + 40 + 8 * shape.positions.size() +
+                  4 * (shape.indices.size() + shape.face_sizes.size()) +
+                  (shape.normals ? 8 * shape.normals->size() : 0));
+    bytes += static_cast<char>(shape.mode);
+    append_numbers(bytes, shape.positions);
+    bytes += static_cast<char>(shape.normals ? 1 : 0);
+    if (shape.normals) {
+        append_numbers(bytes, *shape.normals);
+    }
+    append_le(bytes, shape.face_sizes.size(), 8);
+    for (std::uint32_t size : shape.face_sizes) {
+        append_le(bytes, size, 4);
+    }
+    append_le(bytes, shape.indices.size(), 8);
+    for (std::uint32_t index : shape.indices) {
+        append_le(bytes, index, 4);
+    }
+    return sha256_hex(bytes);
 }
 
 } // namespace halfway::protocol

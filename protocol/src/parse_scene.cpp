@@ -1,7 +1,10 @@
 #include "enum_names.hpp"
 #include "json_path.hpp"
+#include "mesh_spans.hpp"
 #include "sax_dom_builder.hpp"
 
+#include <halfway/protocol/canonical.hpp>
+#include <halfway/protocol/mesh_cache.hpp>
 #include <halfway/protocol/mesh_size.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/protocol/transform.hpp>
@@ -12,6 +15,7 @@
 #include <initializer_list>
 #include <limits>
 #include <map>
+#include <memory>
 #include <utility>
 
 namespace halfway::protocol {
@@ -47,10 +51,14 @@ std::string number_text(double value) {
 // wrong there, and returns nullopt or leaves the default when the value is unusable. Rules that
 // relate several fields run only when those fields read cleanly, so one mistake is reported
 // once, not again by every rule that depends on it.
+// Meshes a cache already holds, by object index: their text was replaced by {} in the text
+// that is parsed, and the reader takes them as they are.
+using known_meshes = std::map<std::size_t, std::shared_ptr<const explicit_mesh>>;
+
 class scene_reader {
 public:
-    scene_reader(const limits& bounds, std::vector<fault>& faults)
-        : bounds_(bounds), faults_(faults) {}
+    scene_reader(const limits& bounds, std::vector<fault>& faults, const known_meshes* known)
+        : bounds_(bounds), faults_(faults), known_(known) {}
 
     scene read(const json& root);
 
@@ -331,7 +339,8 @@ private:
     std::vector<object> read_objects(const json& value,
                                      const std::map<std::string, material, std::less<>>& named);
     std::optional<object> read_object(const json& value,
-                                      const std::map<std::string, material, std::less<>>& named);
+                                      const std::map<std::string, material, std::less<>>& named,
+                                      std::size_t index);
     std::optional<mesh> read_mesh(const json& value);
     std::optional<mesh> read_primitive(std::string_view kind, const json& value);
     std::optional<mesh> read_explicit_mesh(const json& value);
@@ -413,6 +422,7 @@ private:
 
     const limits& bounds_;
     std::vector<fault>& faults_;
+    const known_meshes* known_;
     json_path path_;
 };
 
@@ -785,7 +795,7 @@ scene_reader::read_objects(const json& value,
     objects.reserve(value.size());
     for (std::size_t i = 0; i < value.size() && !full(); ++i) {
         auto scope = at(i);
-        if (auto o = read_object(value[i], named)) {
+        if (auto o = read_object(value[i], named, i)) {
             objects.push_back(std::move(*o));
         }
     }
@@ -819,14 +829,20 @@ void scene_reader::check_totals(const std::vector<object>& objects) {
 
 std::optional<object>
 scene_reader::read_object(const json& value,
-                          const std::map<std::string, material, std::less<>>& named) {
+                          const std::map<std::string, material, std::less<>>& named,
+                          std::size_t index) {
     if (!expect_object(value)) {
         return std::nullopt;
     }
     const std::size_t start = mark();
     object result;
     only_known_keys(value, {"mesh", "material", "transform"});
-    required_field(value, "mesh", result.shape, [&](const json& v) { return read_mesh(v); });
+    const auto known = known_ ? known_->find(index) : known_meshes::const_iterator{};
+    if (known_ && known != known_->end()) {
+        result.shape = *known->second;
+    } else {
+        required_field(value, "mesh", result.shape, [&](const json& v) { return read_mesh(v); });
+    }
     optional_field(value, "material", result.surface,
                    [&](const json& v) -> std::optional<material> {
                        if (v.is_string()) {
@@ -1249,9 +1265,8 @@ output_options scene_reader::read_output(const json& value) {
     return output;
 }
 
-} // namespace
-
-parse_result parse_scene(std::string_view json_text, const limits& bounds) noexcept {
+parse_result parse(std::string_view json_text, const limits& bounds,
+                   const known_meshes* known) noexcept {
     parse_result result;
     try {
         if (json_text.size() > bounds.max_body_bytes) {
@@ -1267,7 +1282,7 @@ parse_result parse_scene(std::string_view json_text, const limits& bounds) noexc
             result.faults.push_back(*builder.failure());
             return result;
         }
-        scene_reader reader(bounds, result.faults);
+        scene_reader reader(bounds, result.faults, known);
         scene value = reader.read(*document);
         if (result.faults.empty()) {
             result.value = std::move(value);
@@ -1280,6 +1295,80 @@ parse_result parse_scene(std::string_view json_text, const limits& bounds) noexc
                                       std::string("the scene could not be held: ") + error.what()});
     }
     return result;
+}
+
+void fill_digests(scene& value) {
+    for (object& o : value.objects) {
+        if (auto* shape = std::get_if<explicit_mesh>(&o.shape)) {
+            shape->digest = mesh_digest(*shape);
+        }
+    }
+}
+
+} // namespace
+
+parse_result parse_scene(std::string_view json_text, const limits& bounds) noexcept {
+    return parse(json_text, bounds, nullptr);
+}
+
+parse_result parse_scene(std::string_view json_text, const limits& bounds,
+                         mesh_cache* meshes) noexcept {
+    if (meshes == nullptr || json_text.size() > bounds.max_body_bytes) {
+        return parse(json_text, bounds, nullptr);
+    }
+    try {
+        std::vector<mesh_span> large;
+        for (const mesh_span& span : find_mesh_spans(json_text)) {
+            if (span.end - span.begin >= mesh_cache::min_text_bytes) {
+                large.push_back(span);
+            }
+        }
+        const auto text_of = [&](const mesh_span& span) {
+            return json_text.substr(span.begin, span.end - span.begin);
+        };
+        known_meshes known;
+        for (const mesh_span& span : large) {
+            if (auto cached = meshes->find(text_of(span), bounds.max_face_vertices)) {
+                known.emplace(span.object, std::move(cached));
+            }
+        }
+        if (!known.empty()) {
+            std::string rest;
+            rest.reserve(json_text.size());
+            std::size_t copied = 0;
+            for (const mesh_span& span : large) {
+                if (known.count(span.object) != 0) {
+                    rest.append(json_text.substr(copied, span.begin - copied)).append("{}");
+                    copied = span.end;
+                }
+            }
+            rest.append(json_text.substr(copied));
+            auto result = parse(rest, bounds, &known);
+            if (result.value) {
+                fill_digests(*result.value);
+                return result;
+            }
+            // A fault elsewhere: parsed again as sent, so that its line and column are the
+            // sender's.
+            return parse(json_text, bounds, nullptr);
+        }
+        auto result = parse(json_text, bounds, nullptr);
+        if (!result.value) {
+            return result;
+        }
+        fill_digests(*result.value);
+        for (const mesh_span& span : large) {
+            if (const auto* parsed =
+                    std::get_if<explicit_mesh>(&result.value->objects[span.object].shape)) {
+                meshes->insert(text_of(span), bounds.max_face_vertices,
+                               std::make_shared<const explicit_mesh>(*parsed));
+            }
+        }
+        return result;
+    } catch (const std::exception&) {
+        // Allocation failure in the cache's own work: the plain parse reports what it can.
+        return parse(json_text, bounds, nullptr);
+    }
 }
 
 } // namespace halfway::protocol

@@ -4,11 +4,14 @@ halfway_add_gtest(protocol_test TIER unit
         error_code_test.cpp
         invalid_corpus_test.cpp
         limits_test.cpp
+        mesh_cache_test.cpp
         parse_scene_test.cpp
         robustness_test.cpp
         sha256_test.cpp
         transform_test.cpp
     LIBS halfway::protocol)
+# mesh_cache_test looks at the structural scan behind the cache (protocol/src/mesh_spans.hpp).
+target_include_directories(protocol_test PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
 add_subdirectory(geometry)
 add_subdirectory(reference)
 add_subdirectory(server)

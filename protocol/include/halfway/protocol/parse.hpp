@@ -24,6 +24,16 @@ struct parse_result {
 // against `limits` with overflow-checked arithmetic.
 parse_result parse_scene(std::string_view json_text, const limits& bounds = {}) noexcept;
 
+class mesh_cache;
+
+// The same, with explicit meshes whose exact text `meshes` holds taken from it rather than
+// parsed again (mesh_cache.hpp), and meshes of at least mesh_cache::min_text_bytes of text that
+// it does not hold parsed and put in it. The result is the one parse_scene(json_text, bounds)
+// gives, faults included, except that every explicit mesh comes with its digest
+// (explicit_mesh::digest) filled in.
+parse_result parse_scene(std::string_view json_text, const limits& bounds,
+                         mesh_cache* meshes) noexcept;
+
 // The embedded default scene (protocol/default_scene.json): the classic lit gold sphere.
 std::string_view default_scene_json();
 

@@ -138,6 +138,10 @@ struct explicit_mesh {
     std::vector<std::uint32_t> face_sizes; // vertices per face; a "triangles" list gives all 3s
     std::optional<std::vector<double>> normals;
     normals_mode mode = normals_mode::smooth;
+    // mesh_digest(*this) when known, else empty. parse_scene fills it when it is given a
+    // mesh_cache (mesh_cache.hpp); content_hash and the renderer's geometry cache then use it
+    // instead of hashing megabytes of vertices again.
+    std::string digest{};
 
     std::size_t vertex_count() const { return positions.size() / 3; }
 };
