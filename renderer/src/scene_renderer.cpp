@@ -14,9 +14,12 @@
 #include <chrono>
 #include <cmath>
 #include <compare>
+#include <cstdio>
 #include <limits>
+#include <list>
 #include <map>
 #include <numeric>
+#include <unordered_map>
 
 namespace halfway::renderer {
 
@@ -170,6 +173,44 @@ uploaded_mesh upload(const mesh_data& mesh) {
                          mesh.indices.data(), 0);
     HALFWAY_GL_CHECK("upload mesh");
     return out;
+}
+
+constexpr std::uint64_t geometry_entry_overhead_bytes = 256;
+
+std::uint64_t uploaded_bytes(const uploaded_mesh& mesh) {
+    return std::uint64_t{6 * sizeof(float)} * static_cast<std::uint64_t>(mesh.vertex_count) +
+           std::uint64_t{sizeof(std::uint32_t)} * static_cast<std::uint64_t>(mesh.index_count) +
+           geometry_entry_overhead_bytes;
+}
+
+// Everything build_mesh reads from a mesh: equal keys build identical geometry. Doubles are
+// written exactly (%a). An explicit mesh without a digest has no key.
+std::optional<std::string> geometry_key(const protocol::mesh& shape) {
+    char key[256];
+    if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
+        std::snprintf(key, sizeof key, "sphere %a %u %u", s->radius, s->slices, s->stacks);
+    } else if (const auto* b = std::get_if<protocol::box>(&shape)) {
+        std::snprintf(key, sizeof key, "box %a %a %a", b->size.x, b->size.y, b->size.z);
+    } else if (const auto* p = std::get_if<protocol::plane>(&shape)) {
+        std::snprintf(key, sizeof key, "plane %a %a %u %u", p->size.x, p->size.y, p->divisions_x,
+                      p->divisions_z);
+    } else if (const auto* c = std::get_if<protocol::cylinder>(&shape)) {
+        std::snprintf(key, sizeof key, "cylinder %a %a %u %u %d", c->radius, c->height, c->slices,
+                      c->stacks, int(c->caps));
+    } else if (const auto* k = std::get_if<protocol::cone>(&shape)) {
+        std::snprintf(key, sizeof key, "cone %a %a %u %u %d", k->radius, k->height, k->slices,
+                      k->stacks, int(k->cap));
+    } else if (const auto* t = std::get_if<protocol::torus>(&shape)) {
+        std::snprintf(key, sizeof key, "torus %a %a %u %u", t->major_radius, t->minor_radius,
+                      t->slices, t->stacks);
+    } else {
+        const auto& m = std::get<protocol::explicit_mesh>(shape);
+        if (m.digest.empty()) {
+            return std::nullopt;
+        }
+        return "mesh " + m.digest;
+    }
+    return std::string(key);
 }
 
 void bind_mesh(GLuint vao, const uploaded_mesh& mesh) {
@@ -338,7 +379,18 @@ struct scene_renderer::impl {
     gl_vertex_array vertex_layout;
     std::uint32_t max_samples = 1;
 
-    explicit impl(gl_context c) : context(std::move(c)) {
+    struct cached_geometry {
+        std::shared_ptr<const uploaded_mesh> mesh;
+        std::uint64_t charged = 0;
+        std::list<std::string>::iterator by_use;
+    };
+    std::uint64_t geometry_budget = 0;
+    std::uint64_t geometry_bytes = 0;
+    std::unordered_map<std::string, cached_geometry> geometry;
+    std::list<std::string> geometry_by_use; // least recently used first
+
+    impl(gl_context c, std::uint64_t geometry_cache_bytes)
+        : context(std::move(c)), geometry_budget(geometry_cache_bytes) {
         context.make_current();
         GLint samples = 1;
         glGetIntegerv(GL_MAX_SAMPLES, &samples);
@@ -364,8 +416,44 @@ struct scene_renderer::impl {
         }
         programs.clear();
         capture_programs.clear();
+        geometry.clear();
         target.reset();
         vertex_layout.reset();
+    }
+
+    // The uploaded geometry of a mesh, from the cache or built, uploaded and cached now.
+    std::shared_ptr<const uploaded_mesh> geometry_for(const protocol::mesh& shape, bool& hit) {
+        const auto key = geometry_budget > 0 ? geometry_key(shape) : std::nullopt;
+        if (key) {
+            if (const auto it = geometry.find(*key); it != geometry.end()) {
+                geometry_by_use.splice(geometry_by_use.end(), geometry_by_use, it->second.by_use);
+                hit = true;
+                return it->second.mesh;
+            }
+        }
+        hit = false;
+        auto mesh = std::make_shared<const uploaded_mesh>(upload(build_mesh(shape)));
+        const std::uint64_t charged = uploaded_bytes(*mesh);
+        if (!key || charged > geometry_budget) {
+            return mesh;
+        }
+        while (geometry_bytes + charged > geometry_budget) {
+            const auto oldest = geometry.find(geometry_by_use.front());
+            geometry_bytes -= oldest->second.charged;
+            geometry.erase(oldest);
+            geometry_by_use.pop_front();
+        }
+        geometry_by_use.push_back(*key);
+        geometry.emplace(*key, cached_geometry{mesh, charged, std::prev(geometry_by_use.end())});
+        geometry_bytes += charged;
+        return mesh;
+    }
+
+    // After a GL error nothing uploaded since can be trusted.
+    void forget_geometry() {
+        geometry.clear();
+        geometry_by_use.clear();
+        geometry_bytes = 0;
     }
 
     // The cached program of a variant, compiling it on first use.
@@ -476,14 +564,17 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         glBindVertexArray(vertex_layout.id());
         // Opaque objects first in scene order, then the translucent ones back to front by
         // the eye-space depth of their box centre (protocol section 2).
-        std::vector<uploaded_mesh> meshes;
+        // Shared: an entry the cache evicts while this render is under way stays alive for it.
+        std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
         meshes.reserve(scene.objects.size());
         std::vector<std::size_t> order(scene.objects.size());
         std::iota(order.begin(), order.end(), std::size_t{0});
         std::vector<double> depth(scene.objects.size());
         for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-            meshes.push_back(upload(build_mesh(scene.objects[i].shape)));
-            depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i].centre, 1)).z;
+            bool hit = false;
+            meshes.push_back(geometry_for(scene.objects[i].shape, hit));
+            ++(hit ? result.geometry_hits : result.geometry_misses);
+            depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i]->centre, 1)).z;
         }
         const auto translucent = [&](std::size_t i) {
             return scene.objects[i].surface.diffuse.a < 1;
@@ -495,7 +586,7 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
             return translucent(a) && depth[a] < depth[b]; // farther (more negative z) first
         });
         for (std::size_t i : order) {
-            const uploaded_mesh& mesh = meshes[i];
+            const uploaded_mesh& mesh = *meshes[i];
             if (mesh.index_count == 0) {
                 continue;
             }
@@ -518,6 +609,7 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
     }
     glFinish();
     if (auto failure = gl_failure("drawing"); !failure.empty()) {
+        forget_geometry();
         result.error = failure;
         return result;
     }
@@ -661,8 +753,8 @@ scene_renderer::impl::capture(const protocol::scene& scene, std::size_t object_i
     return colours;
 }
 
-scene_renderer::scene_renderer(gl_context context)
-    : impl_(std::make_unique<impl>(std::move(context))) {}
+scene_renderer::scene_renderer(gl_context context, std::uint64_t geometry_cache_bytes)
+    : impl_(std::make_unique<impl>(std::move(context), geometry_cache_bytes)) {}
 scene_renderer::~scene_renderer() = default;
 scene_renderer::scene_renderer(scene_renderer&&) noexcept = default;
 scene_renderer& scene_renderer::operator=(scene_renderer&&) noexcept = default;
@@ -688,6 +780,10 @@ std::uint32_t scene_renderer::max_samples() const {
 }
 std::size_t scene_renderer::cached_program_count() const {
     return impl_->programs.size();
+}
+
+std::uint64_t scene_renderer::geometry_cache_bytes() const {
+    return impl_->geometry_bytes;
 }
 
 } // namespace halfway::renderer

@@ -7,6 +7,7 @@
 #include "reference_lighting.hpp"
 #include "scene_test_support.hpp"
 
+#include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/mesh_builder.hpp>
@@ -449,6 +450,86 @@ TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
 } // namespace
 
 namespace {
+
+// The geometry cache (scene_renderer.hpp) draws the buffers of an earlier render of the same
+// mesh: a scene that changes its lights, material and transform must come out exactly as a
+// renderer without the cache draws it.
+TEST(GeometryCache, ReusesUploadsAndChangesNoPixel) {
+    const auto with_digest = [](protocol::scene scene) {
+        for (auto& object : scene.objects) {
+            if (auto* mesh = std::get_if<protocol::explicit_mesh>(&object.shape)) {
+                mesh->digest = protocol::mesh_digest(*mesh);
+            }
+        }
+        return scene;
+    };
+    const std::string mesh = R"({"positions": [-1,-1,0, 1,-1,0, 1,1,0.3, -1,1,0, 0,0,0.8],
+        "faces": [[0,1,4], [1,2,4], [2,3,4], [3,0,4]]})";
+    const auto scene_of = [&](const char* light, const char* turn) {
+        return parse(
+            std::string(R"({"image": {"width": 64, "height": 64}, "lights": [{"position": )") +
+            light +
+            R"(}], "objects": [{"mesh": {"torus": {"slices": 24}}, "transform": [{"rotate": {"angle": )" +
+            turn + R"(, "axis": [1, 0, 0]}}]}, {"mesh": )" + mesh +
+            R"(, "material": {"diffuse": [0.2, 0.9, 0.4], "specular": [1, 1, 1], "shininess": 30}}]})");
+    };
+    renderer::scene_renderer cached(renderer::gl_context::create());
+    renderer::scene_renderer uncached(renderer::gl_context::create(), 0);
+
+    const auto first = with_digest(scene_of("[1, 2, 3, 1]", "10"));
+    const auto a = cached.render(first);
+    ASSERT_TRUE(a.picture) << a.error;
+    EXPECT_EQ(a.geometry_misses, 2u);
+    EXPECT_EQ(a.geometry_hits, 0u);
+    const std::uint64_t bytes = cached.geometry_cache_bytes();
+    EXPECT_GT(bytes, 0u);
+
+    const auto second = with_digest(scene_of("[-2, 1, 1, 0]", "70"));
+    const auto b = cached.render(second);
+    ASSERT_TRUE(b.picture) << b.error;
+    EXPECT_EQ(b.geometry_hits, 2u);
+    EXPECT_EQ(b.geometry_misses, 0u);
+    EXPECT_EQ(cached.geometry_cache_bytes(), bytes);
+    const auto reference = uncached.render(second);
+    ASSERT_TRUE(reference.picture) << reference.error;
+    EXPECT_EQ(reference.geometry_hits, 0u);
+    EXPECT_EQ(b.picture->samples_8bit, reference.picture->samples_8bit);
+    EXPECT_NE(b.picture->samples_8bit, a.picture->samples_8bit);
+    EXPECT_EQ(uncached.geometry_cache_bytes(), 0u);
+
+    // Another tessellation is other geometry; an explicit mesh without a digest is built
+    // every time.
+    auto no_digest = scene_of("[1, 2, 3, 1]", "10");
+    std::get<protocol::torus>(no_digest.objects[0].shape).slices = 25;
+    const auto c = cached.render(no_digest);
+    EXPECT_EQ(c.geometry_hits, 0u);
+    EXPECT_EQ(c.geometry_misses, 2u);
+    EXPECT_EQ(cached.render(no_digest).geometry_hits, 1u); // the torus, now cached
+}
+
+TEST(GeometryCache, KeepsWithinItsBudget) {
+    const auto sphere = [](int slices) {
+        return parse(
+            R"({"image": {"width": 16, "height": 16}, "objects": [{"mesh": {"sphere": {"slices": )" +
+            std::to_string(slices) + "}}}]}");
+    };
+    // A 64 x 16 sphere: 65 x 17 vertices of 24 bytes and 2 x 64 x 15 triangles of 12 bytes, plus
+    // 256; room for one and a half.
+    renderer::scene_renderer one(renderer::gl_context::create(), 60'000);
+    EXPECT_EQ(one.render(sphere(64)).geometry_misses, 1u);
+    const std::uint64_t one_sphere = one.geometry_cache_bytes();
+    EXPECT_GT(one_sphere, 30'000u);
+    EXPECT_LE(one_sphere, 60'000u);
+    EXPECT_EQ(one.render(sphere(64)).geometry_hits, 1u);
+    EXPECT_EQ(one.render(sphere(63)).geometry_misses, 1u); // evicts the 64
+    EXPECT_LE(one.geometry_cache_bytes(), 60'000u);
+    EXPECT_EQ(one.render(sphere(64)).geometry_hits, 0u);
+    // Larger than the whole budget: drawn, never kept.
+    renderer::scene_renderer tiny(renderer::gl_context::create(), 1000);
+    EXPECT_EQ(tiny.render(sphere(64)).geometry_misses, 1u);
+    EXPECT_EQ(tiny.render(sphere(64)).geometry_hits, 0u);
+    EXPECT_EQ(tiny.geometry_cache_bytes(), 0u);
+}
 
 TEST_F(SceneRenderer, EarlierJobsLeaveNothingBehindForTheNext) {
     const auto scene = parse(std::string(protocol::default_scene_json()));

@@ -37,19 +37,35 @@ struct render_result {
     std::optional<image> picture; // set on success
     std::string error;            // why not, on failure
     render_timings timings;
+    // Objects whose geometry was found uploaded already (hits) or was built and uploaded for
+    // this render (misses); scene_renderer's geometry cache.
+    std::uint32_t geometry_hits = 0;
+    std::uint32_t geometry_misses = 0;
 };
 
 // Renders scenes with the gl_context it owns. Threading: like its context, a scene_renderer
 // belongs to one thread; construct, use and destroy it there. What it keeps between jobs
-// (compiled programs per shader variant, the framebuffer of the last image size) is only ever
-// touched by that thread.
+// (compiled programs per shader variant, the framebuffer of the last image size, uploaded
+// geometry) is only ever touched by that thread.
+//
+// The geometry cache: an object's mesh is built (triangulated, normals computed, re-centred,
+// converted to floats) and uploaded once, and later renders of the same mesh — under any
+// transform, material, light or camera — draw the buffers already there. The key is what the
+// mesh's geometry depends on: a primitive's parameters, an explicit mesh's digest
+// (explicit_mesh::digest; a mesh without one, i.e. not parsed through a mesh_cache, is built
+// each time, since hashing it here would cost what the cache saves). Bounded by bytes
+// (geometry_cache_bytes; 0 turns it off): each entry is charged its vertex and index buffers
+// plus 256 bytes, the least recently used go first.
 //
 // Failures are values: render() reports them in render_result::error. After a failure that
 // hit the context (out of memory, reset) usable() turns false for good and the owner must
 // replace the renderer; other jobs never see the failed one's state.
 class scene_renderer {
 public:
-    explicit scene_renderer(gl_context context);
+    static constexpr std::uint64_t default_geometry_cache_bytes = std::uint64_t{128} << 20;
+
+    explicit scene_renderer(gl_context context,
+                            std::uint64_t geometry_cache_bytes = default_geometry_cache_bytes);
     ~scene_renderer();
     scene_renderer(scene_renderer&&) noexcept;
     scene_renderer& operator=(scene_renderer&&) noexcept;
@@ -69,6 +85,8 @@ public:
     // samples still gets them: MSAA with this many, times horizontal supersampling.
     std::uint32_t max_samples() const;
     std::size_t cached_program_count() const;
+    // Bytes the geometry cache charges now.
+    std::uint64_t geometry_cache_bytes() const;
 
 private:
     struct impl;
