@@ -6,6 +6,9 @@
 //       closed loop: C connections, each sends its next request when the last answer arrived.
 //       Throughput is the number of answers per second; latency is from send to last byte.
 //
+//   bench_load --scene s3 --print N
+//       writes the text of request N (the scene with its light moved by 1e-9 N) to stdout.
+//
 //   bench_load --port P --scene s1 --rate R [--seconds T] [--warmup W] [--connections M]
 //       open loop: request i is due at start + i / R whatever happened to the ones before.
 //       M connections (default 64) take due requests in order; latency is measured from when a
@@ -206,7 +209,8 @@ void open_loop(const options& o, const halfway::bench::scene_text& text, tally& 
 
 int usage() {
     std::fprintf(stderr, "usage: bench_load --port P [--host H] [--scene s1|s2|s3|s4] "
-                         "(--closed C | --rate R [--connections M]) [--seconds T] [--warmup W]\n");
+                         "(--closed C | --rate R [--connections M]) [--seconds T] [--warmup W]\n"
+                         "       bench_load [--scene s1|s2|s3|s4] --print N\n");
     return 2;
 }
 
@@ -233,6 +237,14 @@ int main(int argc, char** argv) {
             o.seconds = std::atof(value.c_str());
         } else if (key == "--warmup") {
             o.warmup = std::atof(value.c_str());
+        } else if (key == "--print") {
+            // The text of request N of the scene, for scripts that send it themselves.
+            const auto text = halfway::bench::standard_scene(o.scene);
+            if (text.before.empty()) {
+                return usage();
+            }
+            std::fputs(text.request(std::strtoull(value.c_str(), nullptr, 10)).c_str(), stdout);
+            return 0;
         } else {
             return usage();
         }

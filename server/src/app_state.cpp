@@ -13,6 +13,7 @@ worker_options worker_options_of(const server_config& config) {
     options.canary_interval = config.canary_interval;
     options.inject_context_loss_every = config.inject_context_loss_every;
     options.inject_canary_failures = config.inject_canary_failures;
+    options.geometry_cache_bytes = config.geometry_cache_bytes;
     return options;
 }
 
@@ -23,7 +24,8 @@ app_state::app_state(server_config configuration)
       jobs({.retention = std::chrono::seconds(config.limits.result_retention_s),
             .bytes = config.limits.result_retention_bytes},
            metrics),
-      results(config.result_cache_bytes), queue(config.limits.queue_capacity),
+      results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
+      queue(config.limits.queue_capacity),
       workers(queue, config.workers, worker_options_of(config), metrics) {
     std::random_device entropy;
     char prefix[9];

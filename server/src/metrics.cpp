@@ -84,6 +84,8 @@ void metrics_registry::count_finished(const job_outcome& outcome) {
         render_.observe(outcome.render_ms);
         encode_.observe(outcome.encode_ms);
     }
+    geometry_cache_hits_ += outcome.geometry_cache_hits;
+    geometry_cache_misses_ += outcome.geometry_cache_misses;
     if (outcome.program_cache_hit) {
         ++(*outcome.program_cache_hit ? program_cache_hits_ : program_cache_misses_);
     }
@@ -200,25 +202,46 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  "Bytes charged by the /v1/render result cache (images, keys, overhead).");
     write_sample(out, "halfway_result_cache_bytes", "", std::to_string(gauges.result_cache_bytes));
 
+    write_header(out, "halfway_mesh_cache_bytes", "gauge",
+                 "Bytes charged by the parsed-mesh cache (mesh text, arrays, overhead).");
+    write_sample(out, "halfway_mesh_cache_bytes", "", std::to_string(gauges.mesh_cache_bytes));
+    write_header(out, "halfway_geometry_cache_bytes", "gauge",
+                 "Bytes charged by the workers' uploaded-geometry caches, all workers together.");
+    write_sample(out, "halfway_geometry_cache_bytes", "",
+                 std::to_string(gauges.geometry_cache_bytes));
+
     write_header(out, "halfway_cache_hits_total", "counter",
                  "Cache hits; program: a render found its shader program compiled; result: a "
                  "/v1/render answered from the result cache; flight: a /v1/render that joined "
-                 "an identical render in flight.");
+                 "an identical render in flight; mesh: an explicit mesh "
+                 "taken parsed from the mesh cache; geometry: an object drawn from geometry "
+                 "its worker had uploaded.");
     write_sample(out, "halfway_cache_hits_total", "cache=\"program\"",
                  std::to_string(program_cache_hits_));
     write_sample(out, "halfway_cache_hits_total", "cache=\"result\"",
                  std::to_string(result_cache_hits_));
     write_sample(out, "halfway_cache_hits_total", "cache=\"flight\"",
                  std::to_string(flight_joins_));
+    write_sample(out, "halfway_cache_hits_total", "cache=\"mesh\"",
+                 std::to_string(gauges.mesh_cache_hits));
+    write_sample(out, "halfway_cache_hits_total", "cache=\"geometry\"",
+                 std::to_string(geometry_cache_hits_));
     write_header(out, "halfway_cache_misses_total", "counter",
                  "Cache misses; program: a render had to compile its shader program; result: a "
-                 "/v1/render had to be rendered; flight: a /v1/render that led its own render.");
+                 "/v1/render had to be rendered; flight: a /v1/render that led its own render; "
+                 "mesh: an explicit "
+                 "mesh of at least 64 KiB of text parsed; geometry: an object's mesh built and "
+                 "uploaded.");
     write_sample(out, "halfway_cache_misses_total", "cache=\"program\"",
                  std::to_string(program_cache_misses_));
     write_sample(out, "halfway_cache_misses_total", "cache=\"result\"",
                  std::to_string(result_cache_misses_));
     write_sample(out, "halfway_cache_misses_total", "cache=\"flight\"",
                  std::to_string(flight_leads_));
+    write_sample(out, "halfway_cache_misses_total", "cache=\"mesh\"",
+                 std::to_string(gauges.mesh_cache_misses));
+    write_sample(out, "halfway_cache_misses_total", "cache=\"geometry\"",
+                 std::to_string(geometry_cache_misses_));
     return out;
 }
 

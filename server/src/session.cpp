@@ -281,7 +281,7 @@ session::accept_render_request(const http::request<http::string_body>& request) 
         deadline_ms = static_cast<std::uint32_t>(asked);
     }
     // Validation on the I/O thread, before anything is queued: a worker only sees good scenes.
-    auto parsed = protocol::parse_scene(request.body(), state_->config.limits);
+    auto parsed = protocol::parse_scene(request.body(), state_->config.limits, &state_->meshes);
     if (!parsed.value) {
         send(problem_response(parsed.faults, version_));
         return std::nullopt;
@@ -726,12 +726,17 @@ void session::answer_get(std::string_view path, const http::request<http::string
         answer = response{http::status::ok, version_};
         answer.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
         const auto now = std::chrono::steady_clock::now();
-        answer.body() = state_->metrics.exposition({.queue_depth = state_->queue.depth(),
-                                                    .busy_workers = state_->workers.busy_count(),
-                                                    .ready_workers = state_->workers.ready_count(),
-                                                    .result_store_bytes = state_->jobs.bytes(now),
-                                                    .stored_jobs = state_->jobs.size(now),
-                                                    .result_cache_bytes = state_->results.bytes()});
+        answer.body() = state_->metrics.exposition(
+            {.queue_depth = state_->queue.depth(),
+             .busy_workers = state_->workers.busy_count(),
+             .ready_workers = state_->workers.ready_count(),
+             .result_store_bytes = state_->jobs.bytes(now),
+             .stored_jobs = state_->jobs.size(now),
+             .result_cache_bytes = state_->results.bytes(),
+             .mesh_cache_bytes = state_->meshes.bytes(),
+             .mesh_cache_hits = state_->meshes.hits(),
+             .mesh_cache_misses = state_->meshes.misses(),
+             .geometry_cache_bytes = state_->workers.geometry_cache_bytes()});
         answer.prepare_payload();
     } else if (path == "/v1/openapi.json") {
         answer = response{http::status::ok, version_};

@@ -32,6 +32,7 @@ worker_pool::worker_pool(job_queue& queue, unsigned count, worker_options option
                          metrics_registry& metrics)
     : queue_(queue), count_(count), options_(std::move(options)), metrics_(metrics),
       ready_(std::make_unique<std::atomic<bool>[]>(count)),
+      geometry_bytes_(std::make_unique<std::atomic<std::uint64_t>[]>(count)),
       canary_failures_to_inject_(options_.inject_canary_failures) {}
 
 worker_pool::~worker_pool() {
@@ -62,6 +63,14 @@ unsigned worker_pool::ready_count() const {
         ready += ready_[i].load() ? 1u : 0u;
     }
     return ready;
+}
+
+std::uint64_t worker_pool::geometry_cache_bytes() const {
+    std::uint64_t bytes = 0;
+    for (unsigned i = 0; i < count_; ++i) {
+        bytes += geometry_bytes_[i].load();
+    }
+    return bytes;
 }
 
 renderer::backend_info worker_pool::backend() const {
@@ -112,7 +121,8 @@ void worker_pool::run(unsigned index) {
         ready_[index].store(false);
         scene_renderer.reset();
         try {
-            scene_renderer.emplace(renderer::gl_context::create(options_.context));
+            scene_renderer.emplace(renderer::gl_context::create(options_.context),
+                                   options_.geometry_cache_bytes);
         } catch (const std::exception& error) {
             scene_renderer.reset();
             return error.what();
@@ -201,6 +211,8 @@ void worker_pool::run(unsigned index) {
                 auto rendered = scene_renderer->render(
                     job.scene, {.float_samples = renderer::wants_float_samples(job.format)});
                 outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
+                outcome.geometry_cache_hits = rendered.geometry_hits;
+                outcome.geometry_cache_misses = rendered.geometry_misses;
                 const bool compiled = scene_renderer->cached_program_count() > programs_before;
                 if (!job.scene.objects.empty() && (compiled || rendered.picture)) {
                     outcome.program_cache_hit = !compiled;
@@ -244,6 +256,7 @@ void worker_pool::run(unsigned index) {
                 }
             }
         }
+        geometry_bytes_[index].store(scene_renderer ? scene_renderer->geometry_cache_bytes() : 0);
         --busy_;
         const bool late = clock::now() > job.ticket->deadline();
         if (late) {
@@ -259,6 +272,7 @@ void worker_pool::run(unsigned index) {
         // else: cancelled or timed out meanwhile; the result is discarded.
     }
     scene_renderer.reset();
+    geometry_bytes_[index].store(0);
     ready_[index].store(false);
 }
 

@@ -1151,6 +1151,80 @@ def check_single_flight(binary, halfway, scratch):
             print("--- halfwayd stderr (flight) ---\n" + daemon.stderr()[-3000:])
 
 
+def grid_scene(n, light_x, lift=0.0):
+    """An explicit n x n grid mesh (2 (n - 1)^2 triangles); n = 60 is about 90 KB of JSON,
+    past the mesh cache's 64 KiB threshold."""
+    positions = [v for i in range(n) for j in range(n)
+                 for v in (j / (n - 1) - 0.5, i / (n - 1) - 0.5, lift + 0.05 * ((i * j) % 7) / 7)]
+    triangles = [v for i in range(n - 1) for j in range(n - 1)
+                 for a in (i * n + j,) for v in (a, a + 1, a + n + 1, a, a + n + 1, a + n)]
+    return json.dumps({
+        "image": {"width": 128, "height": 128},
+        "camera": {"eye": [0, -1, 1.5]},
+        "lights": [{"position": [light_x, 2, 3, 1], "specular": [1, 1, 1]}],
+        "objects": [{"mesh": {"positions": positions, "triangles": triangles},
+                     "material": {"diffuse": [0.7, 0.6, 0.5], "specular": [0.5, 0.5, 0.5],
+                                  "shininess": 30}},
+                    {"mesh": {"sphere": {"slices": 40}},
+                     "transform": [{"scale": [0.2, 0.2, 0.2]}]}],
+    })
+
+
+def check_geometry_caches(binary, halfway, scratch):
+    """A light-only change reuses the parsed mesh and the uploaded geometry: the same pixels."""
+    first, second = grid_scene(60, 1.0), grid_scene(60, -1.5)
+    check(len(first) > 65536, "geometry: the grid's text is past the mesh cache threshold")
+    expected = offline_render(halfway, second, scratch, "geometry")
+    daemon = Daemon(binary, "--workers=1")
+    try:
+        check(daemon.render(first)[0] == 200, "geometry: the first render")
+        before = scrape(daemon, "geometry before")
+        status, _, image = daemon.render(second)
+        after = scrape(daemon, "geometry after")
+
+        def moved(name, **labels):
+            return metric(after, name, **labels) - metric(before, name, **labels)
+
+        check(status == 200 and image == expected,
+              "geometry: the light-only change has the bytes of a render without caches", status)
+        check(moved("halfway_cache_hits_total", cache="mesh") == 1 and
+              moved("halfway_cache_misses_total", cache="mesh") == 0,
+              "geometry: the mesh came parsed from the mesh cache")
+        check(moved("halfway_cache_hits_total", cache="geometry") == 2 and
+              moved("halfway_cache_misses_total", cache="geometry") == 0,
+              "geometry: both objects drawn from uploaded geometry",
+              moved("halfway_cache_hits_total", cache="geometry"))
+        check(metric(after, "halfway_mesh_cache_bytes") > len(first),
+              "geometry: mesh_cache_bytes holds the mesh's text and arrays",
+              metric(after, "halfway_mesh_cache_bytes"))
+        check(metric(after, "halfway_geometry_cache_bytes") > 59 * 59 * 2 * 12,
+              "geometry: geometry_cache_bytes holds the buffers",
+              metric(after, "halfway_geometry_cache_bytes"))
+        # Another mesh (lifted): misses both, and still its own image.
+        lifted = grid_scene(60, -1.5, 0.1)
+        status, _, image = daemon.render(lifted)
+        check(status == 200 and image == offline_render(halfway, lifted, scratch, "lifted"),
+              "geometry: another mesh renders its own image")
+        samples = scrape(daemon, "geometry lifted")
+        check(metric(samples, "halfway_cache_misses_total", cache="mesh") == 2,
+              "geometry: another mesh is a mesh-cache miss")
+    finally:
+        check(daemon.stop() == 0, "geometry daemon exits 0")
+    daemon = Daemon(binary, "--workers=1", "--mesh-cache-bytes=0", "--geometry-cache-bytes=0")
+    try:
+        daemon.render(first)
+        status, _, image = daemon.render(second)
+        samples = scrape(daemon, "geometry off")
+        check(status == 200 and image == expected, "geometry off: the same bytes")
+        check(metric(samples, "halfway_cache_hits_total", cache="mesh") == 0 and
+              metric(samples, "halfway_cache_hits_total", cache="geometry") == 0 and
+              metric(samples, "halfway_mesh_cache_bytes") == 0 and
+              metric(samples, "halfway_geometry_cache_bytes") == 0,
+              "geometry off: no hits, nothing kept")
+    finally:
+        daemon.stop()
+
+
 def check_static(binary, default_scene, scratch):
     web = os.path.join(ROOT, "clients", "web")
     with open(os.path.join(web, "index.html"), "rb") as file:
@@ -1228,6 +1302,7 @@ def main():
         check_canary_and_restart(binary, halfway, default_scene, scratch)
         check_result_cache(binary, halfway, default_scene, scratch)
         check_single_flight(binary, halfway, scratch)
+        check_geometry_caches(binary, halfway, scratch)
     check_queue_full_and_drain(binary)
     print(f"daemon: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if failed else 0

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <halfway/protocol/mesh_cache.hpp>
 #include <halfway/server/job_queue.hpp>
 #include <halfway/server/job_store.hpp>
 #include <halfway/server/metrics.hpp>
@@ -40,6 +41,8 @@ public:
     job_store jobs;
     // Finished /v1/render images by ETag; thread-safe (result_cache.hpp).
     result_cache results;
+    // Parsed explicit meshes by their text (protocol/mesh_cache.hpp); thread-safe.
+    protocol::mesh_cache meshes;
     // Identical /v1/render scenes in flight at once, rendered once; thread-safe.
     render_flights flights;
     job_queue queue;

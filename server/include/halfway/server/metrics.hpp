@@ -21,9 +21,13 @@ struct metrics_gauges {
     std::size_t queue_depth = 0;
     unsigned busy_workers = 0;
     unsigned ready_workers = 0;
-    std::uint64_t result_store_bytes = 0; // job_store::bytes()
-    std::size_t stored_jobs = 0;          // job_store::size(): /v1/jobs records, live and ended
-    std::uint64_t result_cache_bytes = 0; // result_cache::bytes()
+    std::uint64_t result_store_bytes = 0;   // job_store::bytes()
+    std::size_t stored_jobs = 0;            // job_store::size(): /v1/jobs records, live and ended
+    std::uint64_t result_cache_bytes = 0;   // result_cache::bytes()
+    std::uint64_t mesh_cache_bytes = 0;     // protocol::mesh_cache::bytes()
+    std::uint64_t mesh_cache_hits = 0;      // protocol::mesh_cache::hits()
+    std::uint64_t mesh_cache_misses = 0;    // protocol::mesh_cache::misses()
+    std::uint64_t geometry_cache_bytes = 0; // worker_pool::geometry_cache_bytes()
 };
 
 // Threading: requests and rejected jobs are counted on the I/O thread, finished jobs on the
@@ -97,6 +101,8 @@ private:
     std::uint64_t result_cache_hits_ = 0;
     std::uint64_t result_cache_misses_ = 0;
     std::uint64_t flight_joins_ = 0;
+    std::uint64_t geometry_cache_hits_ = 0;
+    std::uint64_t geometry_cache_misses_ = 0;
     std::uint64_t flight_leads_ = 0;
     histogram queue_wait_;
     histogram render_;

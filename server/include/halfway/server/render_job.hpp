@@ -26,6 +26,9 @@ struct job_outcome {
     // Whether the render found its shader program compiled (true) or compiled it (false);
     // empty when no program was looked up (no objects, or the render failed before).
     std::optional<bool> program_cache_hit;
+    // Objects whose geometry the worker's renderer had uploaded already, or had to build.
+    std::uint32_t geometry_cache_hits = 0;
+    std::uint32_t geometry_cache_misses = 0;
     // What "auto" tessellation chose (renderer::describe); empty when the scene has none.
     std::string tessellation;
 };

@@ -24,6 +24,8 @@ struct server_config {
     std::chrono::milliseconds drain_timeout{30'000};   // SIGTERM: queued and running jobs
     std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
     std::uint64_t result_cache_bytes = 64ull << 20;    // /v1/render results by ETag; 0: none
+    std::uint64_t mesh_cache_bytes = 256ull << 20;     // parsed explicit meshes by text; 0: none
+    std::uint64_t geometry_cache_bytes = 128ull << 20; // uploaded geometry, per worker; 0: none
 
     // Testing aids for the worker replacement and readiness paths (worker_options); 0 = off.
     std::uint32_t inject_context_loss_every = 0;

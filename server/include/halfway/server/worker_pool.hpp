@@ -25,6 +25,8 @@ struct worker_options {
     // A worker renders the canary (canary.hpp) when its renderer is made and then at least
     // this often; a renderer that fails it is destroyed and made anew.
     std::chrono::milliseconds canary_interval{30'000};
+    // Each worker's scene_renderer geometry cache budget.
+    std::uint64_t geometry_cache_bytes = renderer::scene_renderer::default_geometry_cache_bytes;
     // Testing aids (docs/daemon.md), 0 = off. After every Nth job of a worker its renderer is
     // treated as lost: that job answers 500 render_failed and the renderer is replaced.
     std::uint32_t inject_context_loss_every = 0;
@@ -68,6 +70,8 @@ public:
     unsigned ready_count() const;
     // Workers running a job right now.
     unsigned busy_count() const { return busy_.load(); }
+    // The workers' geometry caches together, as of each one's last job.
+    std::uint64_t geometry_cache_bytes() const;
     // What the first context created reports (empty strings before any).
     renderer::backend_info backend() const;
     std::vector<std::string> start_errors() const;
@@ -84,6 +88,8 @@ private:
     std::vector<std::thread> threads_;
     // One flag per worker, written by its thread, read by /readyz on the I/O thread.
     std::unique_ptr<std::atomic<bool>[]> ready_;
+    // The same for each worker's geometry cache size (its renderer is the thread's own).
+    std::unique_ptr<std::atomic<std::uint64_t>[]> geometry_bytes_;
     std::atomic<unsigned> busy_{0};
     std::atomic<std::uint32_t> canary_failures_to_inject_;
 
