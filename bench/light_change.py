@@ -2,7 +2,8 @@
 """A light-only change of S3 against its first render, end to end through halfwayd.
 
 S3 is a 200k-triangle explicit mesh in 6 MB of JSON (bench/standard_scenes.hpp). Each run
-starts a fresh daemon (1 worker, no result cache) and POSTs S3 once (the first render: the
+starts a fresh daemon (1 worker, no result cache), warms it with one S1 (shader program,
+framebuffer) and POSTs S3 once (the first render: the
 mesh is parsed, digested, built and uploaded), then --changes more times with only the light
 moved (the mesh cache hands the parser the mesh, the worker's geometry cache the uploaded
 buffers). Prints the median of the first renders over --runs daemons, the median of every
@@ -24,13 +25,18 @@ import time
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
-def scene(build, i):
-    return subprocess.run([os.path.join(build, "bench", "bench_load"), "--scene", "s3",
+WARM_UP = b""
+
+
+def scene(build, i, name="s3"):
+    return subprocess.run([os.path.join(build, "bench", "bench_load"), "--scene", name,
                            "--print", str(i)], check=True, capture_output=True).stdout
 
 
 def one_daemon(build, bodies, extra):
-    """Times of POSTing each body in turn to a fresh daemon, ms, and its cache counters."""
+    """Times of POSTing each body in turn to a fresh daemon, ms, and its cache counters. S1
+    goes first, untimed, so that the shader program and a framebuffer exist: the first S3
+    render then pays for its new mesh only."""
     process = subprocess.Popen([os.path.join(build, "server", "halfwayd"), "--port", "0",
                                 "--workers", "1", "--result-cache-bytes=0", *extra],
                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
@@ -38,14 +44,15 @@ def one_daemon(build, bodies, extra):
         port = int(re.search(r":(\d+)\n", process.stdout.readline().decode()).group(1))
         connection = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
         times = []
-        for body in bodies:
+        for i, body in enumerate([WARM_UP] + bodies):
             started = time.perf_counter()
             connection.request("POST", "/v1/render", body, {"Content-Type": "application/json"})
             response = connection.getresponse()
             response.read()
             if response.status != 200:
                 raise RuntimeError(f"status {response.status}")
-            times.append((time.perf_counter() - started) * 1000)
+            if i > 0:
+                times.append((time.perf_counter() - started) * 1000)
         connection.request("GET", "/metrics")
         metrics = connection.getresponse().read().decode()
         hits = {cache: float(re.search(rf'halfway_cache_hits_total{{cache="{cache}"}} (\S+)',
@@ -73,6 +80,8 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--changes", type=int, default=5)
     arguments = parser.parse_args()
+    global WARM_UP
+    WARM_UP = scene(arguments.build, 0, "s1")
     bodies = [scene(arguments.build, i) for i in range(arguments.changes + 1)]
     print(f"S3: {len(bodies[0]) / 1e6:.2f} MB of JSON, {arguments.runs} daemons, "
           f"1 first render + {arguments.changes} light-only changes each")

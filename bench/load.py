@@ -12,7 +12,8 @@ Each point is the median of --runs runs. Prints markdown tables and the ratios: 
 the bound (at concurrency 4 and at the best concurrency) and open-loop p99 over p50 at 70%.
 
   bench/load.py [--scene s1] [--workers 2] [--lp 1] [--runs 5] [--seconds 2]
-  bench/load.py --sweep [--scene s1]      worker count x LP_NUM_THREADS, closed loop 4 and 8
+  bench/load.py --sweep [--configs 1x1,1x2,...] [--scene s1]
+                                          worker count x LP_NUM_THREADS, closed loop 4 and 8
 
 The daemon runs with --result-cache-bytes=0; requests differ anyway (bench/standard_scenes.hpp).
 """
@@ -75,21 +76,21 @@ def sweep(arguments):
     print("| workers | LP_NUM_THREADS | bound renders/s | closed 4 req/s | closed 8 req/s | "
           "closed 4 / bound | p50 ms at 4 |")
     print("|---|---|---|---|---|---|---|")
-    for workers in (1, 2, 3, 4):
-        for lp in (1, 2):
-            b = bound(arguments.build, arguments.scene, workers, lp, arguments.seconds,
-                      arguments.runs)
-            daemon = Daemon(arguments.build, workers, lp)
-            try:
-                four = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 4)
-                        for _ in range(arguments.runs)]
-                eight = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 8)
-                         for _ in range(arguments.runs)]
-            finally:
-                daemon.close()
-            t4 = median_of(four, "throughput")
-            print(f"| {workers} | {lp} | {b:.1f} | {t4:.1f} | {median_of(eight, 'throughput'):.1f}"
-                  f" | {t4 / b:.2f} | {median_of(four, 'p50_ms'):.1f} |", flush=True)
+    for workers, lp in (tuple(int(n) for n in pair.split("x"))
+                        for pair in arguments.configs.split(",")):
+        b = bound(arguments.build, arguments.scene, workers, lp, arguments.seconds,
+                  arguments.runs)
+        daemon = Daemon(arguments.build, workers, lp)
+        try:
+            four = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 4)
+                    for _ in range(arguments.runs)]
+            eight = [load(arguments.build, daemon.port, arguments.scene, arguments.seconds, 8)
+                     for _ in range(arguments.runs)]
+        finally:
+            daemon.close()
+        t4 = median_of(four, "throughput")
+        print(f"| {workers} | {lp} | {b:.1f} | {t4:.1f} | {median_of(eight, 'throughput'):.1f}"
+              f" | {t4 / b:.2f} | {median_of(four, 'p50_ms'):.1f} |", flush=True)
 
 
 def report(arguments):
@@ -147,6 +148,8 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=2)
     parser.add_argument("--sweep", action="store_true")
+    parser.add_argument("--configs", default="1x1,1x2,2x1,2x2,3x1,3x2,4x1,4x2",
+                        help="--sweep: WORKERSxLP_NUM_THREADS pairs")
     arguments = parser.parse_args()
     if arguments.sweep:
         sweep(arguments)

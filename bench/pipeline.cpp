@@ -169,7 +169,9 @@ int main(int argc, char** argv) {
         return run_bound(argv[2], threads, seconds, windows);
     }
     const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 9;
-    renderer::scene_renderer r(renderer::gl_context::create());
+    // Without the geometry cache: every render here builds and uploads its mesh, as the first
+    // render of a mesh does (bench/light_change.py measures what the caches save after it).
+    renderer::scene_renderer r(renderer::gl_context::create(), 0);
     std::printf("GL: %s; medians of %d after one warm-up run\n\n", r.info().gl_renderer.c_str(),
                 repeats);
     struct named {

@@ -71,7 +71,7 @@ std::vector<option> make_options() {
                            return std::string();
                        }});
     options.push_back({"workers", "render threads, each with its own GL context",
-                       "1 per 4 cores, at least 1",
+                       "1 per 2 cores, at least 2, at most 8",
                        [](server::server_config& c, std::string_view v) {
                            return parse_number(v, c.workers, 1u);
                        }});
@@ -179,7 +179,7 @@ void print_usage(std::ostream& out, const std::vector<option>& options) {
            "\n"
            "Every option is also read from the environment as HALFWAY_NAME (for example\n"
            "HALFWAY_MAX_WIDTH=1024); a flag wins over the environment.\n"
-           "LP_NUM_THREADS (Mesa llvmpipe) is set to cores / workers unless already set.\n"
+           "LP_NUM_THREADS (Mesa llvmpipe) is set to 2 x cores / workers unless already set.\n"
            "\n";
     for (const auto& item : options) {
         out << "  --" << item.name << "=VALUE  " << item.description << " (" << item.default_text
