@@ -11,7 +11,7 @@ For one configuration (scene, worker count, LP_NUM_THREADS) it measures, side by
 Each point is the median of --runs runs. Prints markdown tables and the ratios: end-to-end over
 the bound (at concurrency 4 and at the best concurrency) and open-loop p99 over p50 at 70%.
 
-  bench/load.py [--scene s1] [--workers 2] [--lp 1] [--runs 5] [--seconds 2]
+  bench/load.py [--scene s1] [--workers 2] [--lp 2] [--runs 5] [--seconds 2]
   bench/load.py --sweep [--configs 1x1,1x2,...] [--scene s1]
                                           worker count x LP_NUM_THREADS, closed loop 4 and 8
 
@@ -144,7 +144,7 @@ def main():
     parser.add_argument("--build", default=os.path.join(ROOT, "build"))
     parser.add_argument("--scene", default="s1", choices=["s1", "s2", "s3", "s4"])
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--lp", type=int, default=1, help="LP_NUM_THREADS")
+    parser.add_argument("--lp", type=int, default=2, help="LP_NUM_THREADS")
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=2)
     parser.add_argument("--sweep", action="store_true")
