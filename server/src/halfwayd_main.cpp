@@ -120,27 +120,27 @@ std::vector<option> make_options() {
                                return std::string();
                            }});
     }
-    options.push_back({"result-cache-bytes",
-                       "bytes of finished /v1/render images kept by ETag, answered without "
-                       "rendering (0: no cache)",
-                       std::to_string(defaults.result_cache_bytes),
-                       [](server::server_config& c, std::string_view v) {
-                           return parse_number(v, c.result_cache_bytes, std::uint64_t{0});
-                       }});
-    options.push_back({"mesh-cache-bytes",
-                       "bytes of parsed explicit meshes kept by their exact JSON text, so that "
-                       "a scene that changes only its lights is not parsed again (0: no cache)",
-                       std::to_string(defaults.mesh_cache_bytes),
-                       [](server::server_config& c, std::string_view v) {
-                           return parse_number(v, c.mesh_cache_bytes, std::uint64_t{0});
-                       }});
-    options.push_back({"geometry-cache-bytes",
-                       "bytes of uploaded geometry each worker keeps by mesh, drawn again "
-                       "without building or uploading it (0: no cache)",
-                       std::to_string(defaults.geometry_cache_bytes),
-                       [](server::server_config& c, std::string_view v) {
-                           return parse_number(v, c.geometry_cache_bytes, std::uint64_t{0});
-                       }});
+    using budget = std::uint64_t server::server_config::*;
+    const std::tuple<const char*, const char*, budget> budgets[] = {
+        {"result-cache-bytes",
+         "bytes of finished /v1/render images kept by ETag, answered without rendering (0: no "
+         "cache)",
+         &server::server_config::result_cache_bytes},
+        {"mesh-cache-bytes",
+         "bytes of parsed explicit meshes kept by their exact JSON text, so that a scene that "
+         "changes only its lights is not parsed again (0: no cache)",
+         &server::server_config::mesh_cache_bytes},
+        {"geometry-cache-bytes",
+         "bytes of uploaded geometry each worker keeps by mesh, drawn again without building or "
+         "uploading it (0: no cache)",
+         &server::server_config::geometry_cache_bytes},
+    };
+    for (const auto& [name, description, field] : budgets) {
+        options.push_back({name, description, std::to_string(defaults.*field),
+                           [field](server::server_config& c, std::string_view v) {
+                               return parse_number(v, c.*field, std::uint64_t{0});
+                           }});
+    }
     using counter = std::uint32_t server::server_config::*;
     const std::tuple<const char*, const char*, counter> faults[] = {
         {"inject-context-loss-every",
