@@ -22,6 +22,8 @@ import subprocess
 import sys
 import time
 
+import halfwayd_process
+
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
@@ -37,11 +39,9 @@ def one_daemon(build, bodies, extra):
     """Times of POSTing each body in turn to a fresh daemon, ms, and its cache counters. S1
     goes first, untimed, so that the shader program and a framebuffer exist: the first S3
     render then pays for its new mesh only."""
-    process = subprocess.Popen([os.path.join(build, "server", "halfwayd"), "--port", "0",
-                                "--workers", "1", "--result-cache-bytes=0", *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    process, port = halfwayd_process.start(os.path.join(build, "server", "halfwayd"),
+                                           "--workers", "1", "--result-cache-bytes=0", *extra)
     try:
-        port = int(re.search(r":(\d+)\n", process.stdout.readline().decode()).group(1))
         connection = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
         times = []
         for i, body in enumerate([WARM_UP] + bodies):

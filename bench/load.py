@@ -26,6 +26,8 @@ import statistics
 import subprocess
 import sys
 
+import halfwayd_process
+
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
@@ -44,11 +46,9 @@ def bound(build, scene, workers, lp, seconds, runs):
 
 class Daemon:
     def __init__(self, build, workers, lp, extra=()):
-        self.process = subprocess.Popen(
-            [os.path.join(build, "server", "halfwayd"), "--port", "0", "--workers", str(workers),
-             "--result-cache-bytes=0", *extra],
-            env=environment(lp), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-        self.port = int(re.search(r":(\d+)\n", self.process.stdout.readline().decode()).group(1))
+        self.process, self.port = halfwayd_process.start(
+            os.path.join(build, "server", "halfwayd"), "--workers", str(workers),
+            "--result-cache-bytes=0", *extra, env=environment(lp))
 
     def close(self):
         self.process.terminate()

@@ -10,20 +10,18 @@ usage: bench/repeat_request.py [--build DIR] [--requests N]     (docs/performanc
 import argparse
 import http.client
 import os
-import re
 import statistics
-import subprocess
 import sys
 import time
+
+import halfwayd_process
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
 def timed_requests(binary, extra, body, count):
-    process = subprocess.Popen([binary, "--port", "0", "--workers", "1", *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    process, port = halfwayd_process.start(binary, "--workers", "1", *extra)
     try:
-        port = int(re.search(r":(\d+)\n", process.stdout.readline().decode()).group(1))
         connection = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
         times = []
         for i in range(count + 1):

@@ -18,26 +18,20 @@ import csv
 import http.client
 import io
 import os
-import re
 import statistics
 import subprocess
 import sys
-import threading
 import time
+
+import halfwayd_process
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
 def start_daemon(binary):
     # No result cache: every POST must render, or the repeats would time cache hits.
-    process = subprocess.Popen([binary, "--port", "0", "--workers", "1", "--result-cache-bytes=0"],
-                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-    line = process.stdout.readline().decode()
-    match = re.fullmatch(r"listening on http://([\d.]+):(\d+)\n", line)
-    if not match:
-        process.kill()
-        raise RuntimeError(f"halfwayd did not start: {line!r}")
-    return process, match.group(1), int(match.group(2))
+    process, port = halfwayd_process.start(binary, "--workers", "1", "--result-cache-bytes=0")
+    return process, "127.0.0.1", port
 
 
 def end_to_end_ms(host, port, scene_text, repeats):

@@ -1,0 +1,16 @@
+"""Starting halfwayd for a benchmark: one place for the command line and its listening line."""
+
+import re
+import subprocess
+
+
+def start(binary, *args, env=None):
+    """halfwayd on an ephemeral port with `args`; returns (process, port) once it listens."""
+    process = subprocess.Popen([binary, "--port", "0", *args], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    line = process.stdout.readline().decode()
+    match = re.fullmatch(r"listening on http://[\d.]+:(\d+)\n", line)
+    if not match:
+        process.kill()
+        raise RuntimeError(f"halfwayd did not start: {line!r}")
+    return process, int(match.group(1))
