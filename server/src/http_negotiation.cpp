@@ -181,4 +181,15 @@ bool if_none_match_matches(std::string_view if_none_match, std::string_view etag
     return false;
 }
 
+std::optional<std::uint32_t> parse_deadline_ms(std::string_view text, std::uint32_t limit) {
+    std::uint64_t asked = 0;
+    const auto* const end = text.data() + text.size();
+    // from_chars takes neither a sign nor spaces, and an empty text is an error to it.
+    const auto [stop, error] = std::from_chars(text.data(), end, asked);
+    if (error != std::errc{} || stop != end || asked < 1 || asked > limit) {
+        return std::nullopt;
+    }
+    return static_cast<std::uint32_t>(asked);
+}
+
 } // namespace halfway::server

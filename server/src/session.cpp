@@ -9,7 +9,6 @@
 #include <boost/beast/core/string.hpp>
 
 #include <algorithm>
-#include <charconv>
 #include <cstdio>
 #include <iostream>
 
@@ -266,10 +265,8 @@ session::accept_render_request(const http::request<http::string_body>& request) 
     const std::uint32_t deadline_limit = state_->config.limits.deadline_ms;
     std::uint32_t deadline_ms = deadline_limit;
     if (const auto text = request[deadline_header]; !text.empty()) {
-        std::uint64_t asked = 0;
-        const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), asked);
-        if (error != std::errc{} || end != text.data() + text.size() || asked < 1 ||
-            asked > deadline_limit) {
+        const auto asked = parse_deadline_ms(text, deadline_limit);
+        if (!asked) {
             send(problem_response(protocol::error_code::invalid_value,
                                   std::string(deadline_header) +
                                       " must be a whole number of milliseconds from 1 to " +
@@ -278,7 +275,7 @@ session::accept_render_request(const http::request<http::string_body>& request) 
                                   version_));
             return std::nullopt;
         }
-        deadline_ms = static_cast<std::uint32_t>(asked);
+        deadline_ms = *asked;
     }
     // Validation on the I/O thread, before anything is queued: a worker only sees good scenes.
     auto parsed = protocol::parse_scene(request.body(), state_->config.limits, &state_->meshes);

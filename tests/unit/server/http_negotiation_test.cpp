@@ -27,5 +27,19 @@ TEST(Negotiation, AcceptsJudgesAStoredFormat) {
     EXPECT_FALSE(accepts("text/plain", image_format::png));
 }
 
+TEST(Negotiation, DeadlineIsWholeMillisecondsWithinTheLimit) {
+    EXPECT_EQ(parse_deadline_ms("1", 30000), 1U);
+    EXPECT_EQ(parse_deadline_ms("30000", 30000), 30000U);
+    EXPECT_FALSE(parse_deadline_ms("30001", 30000));
+    EXPECT_FALSE(parse_deadline_ms("0", 30000));
+    EXPECT_FALSE(parse_deadline_ms("", 30000));
+    EXPECT_FALSE(parse_deadline_ms("-5", 30000));
+    EXPECT_FALSE(parse_deadline_ms("+5", 30000));
+    EXPECT_FALSE(parse_deadline_ms(" 5", 30000));
+    EXPECT_FALSE(parse_deadline_ms("5 ", 30000));
+    EXPECT_FALSE(parse_deadline_ms("5.0", 30000));
+    EXPECT_FALSE(parse_deadline_ms("99999999999999999999999", 30000));
+}
+
 } // namespace
 } // namespace halfway::server

@@ -1,9 +1,11 @@
 #pragma once
 
-// Header parsing that needs no socket: Content-Type, Accept, ETag and If-None-Match.
+// Header parsing that needs no socket: Content-Type, Accept, ETag, If-None-Match and
+// Halfway-Deadline-Ms.
 
 #include <halfway/renderer/encode.hpp>
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -30,5 +32,9 @@ std::string make_etag(std::string_view content_hash, renderer::image_format form
 // Whether an If-None-Match value matches `etag` (weak comparison, as RFC 9110 13.1.2 asks:
 // W/ prefixes are ignored; "*" matches anything).
 bool if_none_match_matches(std::string_view if_none_match, std::string_view etag);
+
+// A Halfway-Deadline-Ms value: a whole number of milliseconds from 1 to `limit`, digits only
+// (no sign, no space). nullopt for anything else.
+std::optional<std::uint32_t> parse_deadline_ms(std::string_view text, std::uint32_t limit);
 
 } // namespace halfway::server
