@@ -7,7 +7,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(HALFWAY_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
-option(HALFWAY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(HALFWAY_SANITIZE OFF CACHE STRING
+    "Sanitizers: OFF, address (ASan + UBSan; ON is the same) or thread (TSan)")
+set_property(CACHE HALFWAY_SANITIZE PROPERTY STRINGS OFF ON address thread)
+option(HALFWAY_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; ASan + UBSan)" OFF)
 option(HALFWAY_BUILD_TESTS "Build the test suite" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
