@@ -1,4 +1,4 @@
-// The lighting equation of protocol.md section 3, shared by the vertex-shaded and the
+// The lighting equation of docs/protocol.md section 3, shared by the vertex-shaded and the
 // fragment-shaded programs. The renderer prepends a #version line and the variant's
 // definitions (shader_variant.cpp):
 //   LIGHT_COUNT         number of lights, >= 0
@@ -24,7 +24,7 @@ uniform vec3 u_diffuse_product[LIGHT_COUNT];  // I_d * k_d
 uniform vec3 u_specular_product[LIGHT_COUNT]; // I_s * k_s
 #endif
 
-// x^y with 0^0 = 1 (protocol section 3), where GLSL's pow is undefined for x = 0, y <= 0.
+// x^y with 0^0 = 1 (docs/protocol.md section 3), where GLSL's pow is undefined for x = 0, y <= 0.
 float power(float x, float y) {
     if (y == 0.0) {
         return 1.0;
@@ -42,7 +42,7 @@ vec3 light_term(int i, vec3 P, vec3 N, vec3 V, bool has_normal, bool directional
     } else {
         vec3 to_light = u_light_position[i].xyz - P;
         float d = length(to_light);
-        // A light exactly at the point: L = N (protocol section 3). 1e-6 relative is the
+        // A light exactly at the point: L = N (docs/protocol.md section 3). 1e-6 relative is the
         // float resolution of the eye-space position.
         L = d > 1e-6 * max(length(P), 1.0) ? to_light / d : N;
         if (attenuated) {
@@ -65,7 +65,7 @@ vec3 light_term(int i, vec3 P, vec3 N, vec3 V, bool has_normal, bool directional
 #else
             vec3 half_sum = L + V;
             float half_length = length(half_sum);
-            // L + V ~ 0: no halfway vector, no specular term (protocol section 3).
+            // L + V ~ 0: no halfway vector, no specular term (docs/protocol.md section 3).
             if (half_length > 1e-6) {
                 float n_dot_h = dot(N, half_sum / half_length);
                 colour += power(max(n_dot_h, 0.0), u_shininess) * u_specular_product[i];
@@ -81,7 +81,7 @@ vec3 light_term(int i, vec3 P, vec3 N, vec3 V, bool has_normal, bool directional
 vec4 shade(vec3 P, vec3 N_in) {
     float n_length = length(N_in);
     // A normal that is zero after transformation (a singular transform): only emission and
-    // ambient terms (protocol section 3).
+    // ambient terms (docs/protocol.md section 3).
     bool has_normal = n_length > 0.0 && !isinf(n_length);
     vec3 N = has_normal ? N_in / n_length : vec3(0.0, 0.0, 1.0);
 #if ORTHOGRAPHIC

@@ -36,7 +36,7 @@ int level(double value) {
     return static_cast<int>(std::lround(std::clamp(value, 0.0, 1.0) * 255.0));
 }
 
-// The 8-bit RGB of one pixel; rows are top to bottom (protocol.md section 8).
+// The 8-bit RGB of one pixel; rows are top to bottom (docs/protocol.md section 8).
 std::string compare_pixel(const renderer::image& picture, std::uint32_t x, std::uint32_t y,
                           const protocol::rgba& expected, const char* what) {
     const std::size_t at = (std::size_t{y} * picture.width + x) * picture.channels;

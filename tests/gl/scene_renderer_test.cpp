@@ -1,5 +1,5 @@
 // The renderer against independent references: per-vertex colours captured from the vertex
-// stage against tests/support's CPU double-precision evaluation of protocol section 3,
+// stage against tests/support's CPU double-precision evaluation of docs/protocol.md section 3,
 // fragment shading at pixel centres against the same equation at the exact point, compositing
 // and coverage against analytic values. Tolerances are for Mesa llvmpipe (22.3.6, float32
 // shader arithmetic): 1/255 per channel, as the renderer issue asks.

@@ -1,5 +1,5 @@
 # Test support: code the tests share that is not the product. reference_lighting is an
-# independent double-precision transcription of protocol.md section 3 that the GPU renderer's
+# independent double-precision transcription of docs/protocol.md section 3 that the GPU renderer's
 # colours are checked against; reference_raycast is the exact-geometry ground truth of the
 # accuracy measurements, image_error its metrics. None of it may ever depend on renderer/.
 add_library(halfway_test_support STATIC reference_lighting.cpp reference_raycast.cpp image_error.cpp)

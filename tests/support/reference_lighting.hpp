@@ -1,6 +1,6 @@
 #pragma once
 
-// An independent CPU evaluation of the lighting equation of protocol.md section 3, in double
+// An independent CPU evaluation of the lighting equation of docs/protocol.md section 3, in double
 // precision, for tests only. The GPU renderer's per-vertex colours are checked against it, so
 // it is a plain transcription of the protocol that shares nothing with renderer/: only the
 // parsed scene types, GLM and the standard library. Nothing here produces NaN for a parsed
@@ -79,7 +79,7 @@ glm::dvec4 reference_shade_eye(const protocol::scene& scene,
 // differ, no tessellation can make the colour converge (docs/accuracy.md).
 std::uint32_t reference_regime(std::span<const eye_space_light> lights, glm::dvec3 P, glm::dvec3 N);
 
-// Quantization of protocol section 8: round(clamp(c, 0, 1) * 255), halves rounded up.
+// Quantization of docs/protocol.md section 8: round(clamp(c, 0, 1) * 255), halves rounded up.
 // NaN (never produced here) gives 0.
 std::uint8_t reference_channel(double c);
 

@@ -1,5 +1,5 @@
 // Explicit meshes: what a user sends as faces must come out as the triangles and normals of
-// protocol.md section 4.
+// docs/protocol.md sections 2 and 4.
 
 #include "geometry_support.hpp"
 

@@ -1,4 +1,4 @@
-// Newell's normal (protocol.md section 4): exact for planar polygons, the best-fit direction
+// Newell's normal (docs/protocol.md section 4): exact for planar polygons, the best-fit direction
 // for non-planar ones, stable on slivers where a corner's cross product is not, and as precise
 // far from the origin as at it.
 

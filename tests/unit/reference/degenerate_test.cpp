@@ -1,4 +1,4 @@
-// The degenerate cases of protocol section 3, by hand, and clamping. Every result must be
+// The degenerate cases of docs/protocol.md section 3, by hand, and clamping. Every result must be
 // finite. Camera at (0, 0, 3) unless said.
 
 #include "reference_test_util.hpp"

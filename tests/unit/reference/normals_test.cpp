@@ -168,8 +168,8 @@ TEST(ReferenceNormals, ExtremeMagnitudesStayFinite) {
 }
 
 TEST(ReferenceNormals, LargeCoordinatesCostNoPrecision) {
-    // Protocol section 4: the scene moved as a whole by 1e7 (object, light and camera) shades
-    // the same. A point light at (1, 2, 3) near a sphere point, specular on.
+    // docs/protocol.md section 4: the scene moved as a whole by 1e7 (object, light and camera)
+    // shades the same. A point light at (1, 2, 3) near a sphere point, specular on.
     const double s14 = std::sqrt(14.0);
     const glm::dvec3 p{1 / s14, 2 / s14, 3 / s14};
     auto shade = [&](const std::string& offset, const std::string& light, const std::string& eye) {

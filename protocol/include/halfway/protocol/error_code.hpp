@@ -7,7 +7,7 @@
 
 namespace halfway::protocol {
 
-// Every error code of protocol.md section 5, in one place with its HTTP status and title.
+// Every error code of docs/protocol.md section 5, in one place with its HTTP status and title.
 // The server maps faults to responses through describe(); nothing else spells a status.
 enum class error_code {
     invalid_json,

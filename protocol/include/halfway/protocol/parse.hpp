@@ -18,7 +18,7 @@ struct parse_result {
     std::vector<fault> faults;  // the first one is the one a problem document leads with
 };
 
-// Parses and validates a scene from JSON text (protocol.md sections 2, 4 and 6). Strict: no
+// Parses and validates a scene from JSON text (docs/protocol.md sections 2, 4 and 6). Strict: no
 // unknown fields, no duplicate keys, no non-finite numbers, integers must be whole and in
 // range. Never throws and never allocates in proportion to a declared size before checking it
 // against `limits` with overflow-checked arithmetic.

@@ -6,7 +6,7 @@
 
 namespace halfway::renderer {
 
-// Newell's normal of a polygon (protocol.md section 4), not normalized: for a planar polygon
+// Newell's normal of a polygon (docs/protocol.md section 4), not normalized: for a planar polygon
 // its length is twice the area and it points the way the polygon winds counter-clockwise;
 // for a non-planar one it is the area vector of its best-fitting projection. Fewer than three
 // vertices, or all of them at one point, give the zero vector.

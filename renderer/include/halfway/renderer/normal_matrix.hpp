@@ -4,7 +4,7 @@
 
 namespace halfway::renderer {
 
-// The matrix that carries object-space normals to eye space (protocol.md section 3) for the
+// The matrix that carries object-space normals to eye space (docs/protocol.md section 3) for the
 // model-view matrix's upper 3x3 M, up to a positive factor (the shader normalizes):
 // - det M != 0: sign(det M) cof(M) = |det M| (M^-1)^T, right under non-uniform scale and
 //   mirroring (the cofactor matrix alone would flip normals when det M < 0);

@@ -27,7 +27,7 @@ using local_triangle = std::array<std::uint32_t, 3>;
 //
 // - A convex polygon (no turn against its orientation beyond the tolerance, no doubling back,
 //   winding once; repeated points allowed) gives exactly the fan (0, i, i+1), i = 1..n-2, as
-//   protocol.md requires.
+//   docs/protocol.md section 2 requires.
 // - Any other polygon is ear clipped: a corner is an ear when it turns the polygon's way by
 //   more than the tolerance and no other remaining vertex lies inside its triangle or within
 //   the tolerance of its boundary (vertices at exactly the position of one of its corners

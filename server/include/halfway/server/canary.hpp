@@ -15,7 +15,7 @@ namespace halfway::server {
 // The scene: an orthographic camera on +z looking at a unit square facing it, one directional
 // light along the view axis in eye coordinates, so N = L = V = H = +z on every covered pixel,
 // N.L = N.H = 1 and each covered pixel is emission + ambient * k_a + I_a * k_a + I_d * k_d +
-// I_s * k_s (protocol.md section 3); the corners are the background.
+// I_s * k_s (docs/protocol.md section 3); the corners are the background.
 const protocol::scene& canary_scene();
 
 // Empty when `picture` (the canary rendered with 8-bit samples) is what the equation says to

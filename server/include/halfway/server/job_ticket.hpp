@@ -22,7 +22,7 @@ constexpr bool is_final(job_phase phase) {
     return phase != job_phase::queued && phase != job_phase::running;
 }
 
-// The `status` of GET /v1/jobs/{id} (protocol.md section 1): a deadline is a failure there,
+// The `status` of GET /v1/jobs/{id} (docs/protocol.md section 1): a deadline is a failure there,
 // with the error deadline_exceeded.
 std::string_view status_name(job_phase phase);
 

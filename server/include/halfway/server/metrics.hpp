@@ -1,6 +1,6 @@
 #pragma once
 
-// The counters, histograms and gauges of GET /metrics (protocol.md section 7), written in the
+// The counters, histograms and gauges of GET /metrics (docs/protocol.md section 7), written in the
 // Prometheus text exposition format 0.0.4.
 
 #include <halfway/server/render_job.hpp>

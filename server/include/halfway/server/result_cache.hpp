@@ -13,7 +13,7 @@ namespace halfway::server {
 
 // Finished /v1/render images by their ETag (canonical-scene hash, format, renderer version),
 // so an identical scene is answered without rendering: identical requests give byte-identical
-// images (protocol.md section 8), which is what makes this safe. Bounded by bytes
+// images (docs/protocol.md section 8), which is what makes this safe. Bounded by bytes
 // (--result-cache-bytes; 0 turns it off): each entry is charged its image plus its key plus
 // entry_overhead_bytes, the least recently used go first, an image larger than the whole
 // budget is not kept.
