@@ -84,7 +84,9 @@ private:
 
 } // namespace
 
-mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
+mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
+                              const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::size_t vertex_count = shape.vertex_count();
     std::vector<glm::dvec3> positions(vertex_count);
     for (std::size_t v = 0; v < vertex_count; ++v) {
@@ -114,6 +116,7 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
     std::vector<glm::dvec3> original; // as given, for triangulation
     std::size_t first = 0;
     for (const std::uint32_t size : shape.face_sizes) {
+        poll.step(size);
         if (size < 3) {
             first += size; // no area; parse_scene never lets one through
             continue;
@@ -152,6 +155,7 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
     mesh_data mesh;
     if (shape.mode == protocol::normals_mode::flat) {
         for (const kept_face& f : faces) {
+            poll.step(f.size);
             const glm::dvec3 normal = detail::safe_normalize(f.newell);
             const auto base = static_cast<std::uint32_t>(mesh.positions.size());
             for (std::uint32_t k = 0; k < f.size; ++k) {
@@ -173,6 +177,7 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
     std::vector<std::uint32_t> first_face(vertex_count, none);
     for (std::uint32_t fi = 0; fi < faces.size(); ++fi) {
         const kept_face& f = faces[fi];
+        poll.step(f.size);
         for (std::uint32_t k = 0; k < f.size; ++k) {
             const std::uint32_t v = shape.indices[f.first + k];
             if (last_face[v] == fi) {
@@ -187,6 +192,7 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
     }
     std::vector<std::uint32_t> remap(vertex_count, none);
     for (std::size_t v = 0; v < vertex_count; ++v) {
+        poll.step();
         if (first_face[v] == none) {
             continue; // used by no kept face: not drawn
         }
@@ -214,17 +220,27 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape) {
     return mesh;
 }
 
-mesh_data build_mesh(const protocol::mesh& shape) {
-    return std::visit(overloaded{
-                          [](const protocol::sphere& s) { return build_sphere(s); },
-                          [](const protocol::box& s) { return build_box(s); },
-                          [](const protocol::plane& s) { return build_plane(s); },
-                          [](const protocol::cylinder& s) { return build_cylinder(s); },
-                          [](const protocol::cone& s) { return build_cone(s); },
-                          [](const protocol::torus& s) { return build_torus(s); },
-                          [](const protocol::explicit_mesh& s) { return build_explicit_mesh(s); },
-                      },
-                      shape);
+mesh_data build_mesh(const protocol::mesh& shape, const stop_predicate& should_stop) {
+    return std::visit(
+        [&](const auto& s) -> mesh_data {
+            using kind = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<kind, protocol::sphere>) {
+                return build_sphere(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::box>) {
+                return build_box(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::plane>) {
+                return build_plane(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::cylinder>) {
+                return build_cylinder(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::cone>) {
+                return build_cone(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::torus>) {
+                return build_torus(s, should_stop);
+            } else {
+                return build_explicit_mesh(s, should_stop);
+            }
+        },
+        shape);
 }
 
 } // namespace halfway::renderer

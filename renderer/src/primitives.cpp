@@ -81,9 +81,11 @@ void add_triangle(mesh_data& mesh, index_t a, index_t b, index_t c) {
 // starting at vertex 0, each as the triangles (i, j) (i, j+1) (i+1, j+1) and (i, j) (i+1, j+1)
 // (i+1, j); `apex_row` leaves out the second one in the last row, where a cone's (i+1, j) and
 // (i+1, j+1) are both the apex.
-void add_side_grid(mesh_data& mesh, index_t stacks, index_t slices, bool apex_row) {
+void add_side_grid(mesh_data& mesh, index_t stacks, index_t slices, bool apex_row,
+                   stop_poll& poll) {
     const index_t row = slices + 1;
     for (index_t i = 0; i < stacks; ++i) {
+        poll.step(2 * std::size_t{slices});
         for (index_t j = 0; j < slices; ++j) {
             const index_t a = i * row + j; // (i, j)
             const index_t b = a + 1;       // (i, j+1)
@@ -97,15 +99,18 @@ void add_side_grid(mesh_data& mesh, index_t stacks, index_t slices, bool apex_ro
     }
 }
 
-void add_cap(mesh_data& mesh, double radius, double y, std::uint32_t slices, bool up) {
+void add_cap(mesh_data& mesh, double radius, double y, std::uint32_t slices, bool up,
+             stop_poll& poll) {
     const glm::dvec3 normal(0, up ? 1 : -1, 0);
     const index_t centre = next_index(mesh);
     add_vertex(mesh, {0, y, 0}, normal);
     for (std::uint32_t j = 0; j <= slices; ++j) {
+        poll.step();
         const glm::dvec2 cs = turn(j, slices);
         add_vertex(mesh, {radius * cs.x, y, -(radius * cs.y)}, normal);
     }
     for (index_t j = 0; j < slices; ++j) {
+        poll.step();
         const index_t rim = centre + 1 + j;
         if (up) {
             add_triangle(mesh, centre, rim, rim + 1);
@@ -117,12 +122,14 @@ void add_cap(mesh_data& mesh, double radius, double y, std::uint32_t slices, boo
 
 } // namespace
 
-mesh_data build_sphere(const protocol::sphere& shape) {
+mesh_data build_sphere(const protocol::sphere& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::uint32_t slices = shape.slices;
     const std::uint32_t stacks = shape.stacks;
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
+        poll.step(std::size_t{slices} + 1);
         const glm::dvec2 theta = turn(i, 2ull * stacks); // pi i / stacks
         for (std::uint32_t j = 0; j <= slices; ++j) {
             const glm::dvec2 phi = turn(j, slices);
@@ -132,6 +139,7 @@ mesh_data build_sphere(const protocol::sphere& shape) {
     }
     const index_t row = slices + 1;
     for (index_t i = 0; i < stacks; ++i) {
+        poll.step(2 * std::size_t{slices});
         for (index_t j = 0; j < slices; ++j) {
             const index_t a = i * row + j; // (i, j)
             const index_t b = a + row;     // (i+1, j)
@@ -148,7 +156,7 @@ mesh_data build_sphere(const protocol::sphere& shape) {
     return mesh;
 }
 
-mesh_data build_box(const protocol::box& shape) {
+mesh_data build_box(const protocol::box& shape, const stop_predicate& /*twelve triangles*/) {
     struct face {
         glm::dvec3 normal, u, v; // u x v = normal, so the corners below run counter-clockwise
     };
@@ -174,13 +182,15 @@ mesh_data build_box(const protocol::box& shape) {
     return mesh;
 }
 
-mesh_data build_plane(const protocol::plane& shape) {
+mesh_data build_plane(const protocol::plane& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::uint32_t nx = shape.divisions_x;
     const std::uint32_t nz = shape.divisions_z;
     const glm::dvec2 half = shape.size / 2.0;
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t b = 0; b <= nz; ++b) {
+        poll.step(std::size_t{nx} + 1);
         const double z = half.y * centred_fraction(b, nz);
         for (std::uint32_t a = 0; a <= nx; ++a) {
             add_vertex(mesh, {half.x * centred_fraction(a, nx), 0, z}, {0, 1, 0});
@@ -188,6 +198,7 @@ mesh_data build_plane(const protocol::plane& shape) {
     }
     const index_t row = nx + 1;
     for (index_t b = 0; b < nz; ++b) {
+        poll.step(2 * std::size_t{nx});
         for (index_t a = 0; a < nx; ++a) {
             const index_t v00 = b * row + a;
             const index_t v10 = v00 + 1;   // (a+1, b)
@@ -201,7 +212,8 @@ mesh_data build_plane(const protocol::plane& shape) {
     return mesh;
 }
 
-mesh_data build_cylinder(const protocol::cylinder& shape) {
+mesh_data build_cylinder(const protocol::cylinder& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::uint32_t slices = shape.slices;
     const std::uint32_t stacks = shape.stacks;
     const double r = shape.radius;
@@ -209,21 +221,23 @@ mesh_data build_cylinder(const protocol::cylinder& shape) {
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
+        poll.step(std::size_t{slices} + 1);
         const double y = half * centred_fraction(i, stacks);
         for (std::uint32_t j = 0; j <= slices; ++j) {
             const glm::dvec2 phi = turn(j, slices);
             add_vertex(mesh, {r * phi.x, y, -(r * phi.y)}, {phi.x, 0, -phi.y});
         }
     }
-    add_side_grid(mesh, stacks, slices, /*apex_row=*/false);
+    add_side_grid(mesh, stacks, slices, /*apex_row=*/false, poll);
     if (shape.caps) {
-        add_cap(mesh, r, -half, slices, false);
-        add_cap(mesh, r, half, slices, true);
+        add_cap(mesh, r, -half, slices, false, poll);
+        add_cap(mesh, r, half, slices, true, poll);
     }
     return mesh;
 }
 
-mesh_data build_cone(const protocol::cone& shape) {
+mesh_data build_cone(const protocol::cone& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::uint32_t slices = shape.slices;
     const std::uint32_t stacks = shape.stacks;
     const double r = shape.radius;
@@ -237,6 +251,7 @@ mesh_data build_cone(const protocol::cone& shape) {
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
+        poll.step(std::size_t{slices} + 1);
         const double y = half * centred_fraction(i, stacks);
         const double ring =
             r * (static_cast<double>(stacks - i) / static_cast<double>(stacks)); // 0 at the apex
@@ -246,14 +261,15 @@ mesh_data build_cone(const protocol::cone& shape) {
                        {radial * phi.x, rise, -(radial * phi.y)});
         }
     }
-    add_side_grid(mesh, stacks, slices, /*apex_row=*/true);
+    add_side_grid(mesh, stacks, slices, /*apex_row=*/true, poll);
     if (shape.cap) {
-        add_cap(mesh, r, -half, slices, false);
+        add_cap(mesh, r, -half, slices, false, poll);
     }
     return mesh;
 }
 
-mesh_data build_torus(const protocol::torus& shape) {
+mesh_data build_torus(const protocol::torus& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
     const std::uint32_t slices = shape.slices;
     const std::uint32_t stacks = shape.stacks;
     const double major = shape.major_radius;
@@ -261,6 +277,7 @@ mesh_data build_torus(const protocol::torus& shape) {
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= slices; ++i) {
+        poll.step(std::size_t{stacks} + 1);
         const glm::dvec2 phi = turn(i, slices);
         for (std::uint32_t j = 0; j <= stacks; ++j) {
             const glm::dvec2 psi = turn(j, stacks);
@@ -271,6 +288,7 @@ mesh_data build_torus(const protocol::torus& shape) {
     }
     const index_t row = stacks + 1;
     for (index_t i = 0; i < slices; ++i) {
+        poll.step(2 * std::size_t{stacks});
         for (index_t j = 0; j < stacks; ++j) {
             const index_t a = i * row + j; // (i, j)
             const index_t b = a + row;     // (i+1, j)

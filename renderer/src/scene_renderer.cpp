@@ -14,12 +14,14 @@
 #include <chrono>
 #include <cmath>
 #include <compare>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <list>
 #include <map>
 #include <numeric>
 #include <unordered_map>
+#include <utility>
 
 namespace halfway::renderer {
 
@@ -138,7 +140,8 @@ struct uploaded_mesh {
     glm::dvec3 centre{0};
 };
 
-uploaded_mesh upload(const mesh_data& mesh) {
+uploaded_mesh upload(const mesh_data& mesh, const stop_predicate& should_stop = {}) {
+    stop_poll poll(should_stop);
     uploaded_mesh out;
     glm::dvec3 low(std::numeric_limits<double>::infinity());
     glm::dvec3 high(-std::numeric_limits<double>::infinity());
@@ -152,6 +155,7 @@ uploaded_mesh upload(const mesh_data& mesh) {
     std::vector<float> interleaved;
     interleaved.reserve(mesh.positions.size() * 6);
     for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+        poll.step();
         const glm::dvec3 p = mesh.positions[i] - out.centre;
         const glm::dvec3& n = mesh.normals[i];
         for (double v : {p.x, p.y, p.z, n.x, n.y, n.z}) {
@@ -422,7 +426,9 @@ struct scene_renderer::impl {
     }
 
     // The uploaded geometry of a mesh, from the cache or built, uploaded and cached now.
-    std::shared_ptr<const uploaded_mesh> geometry_for(const protocol::mesh& shape, bool& hit) {
+    // A stop (render_stopped) leaves the cache as it was: only a complete upload is cached.
+    std::shared_ptr<const uploaded_mesh> geometry_for(const protocol::mesh& shape, bool& hit,
+                                                      const stop_predicate& should_stop) {
         const auto key = geometry_budget > 0 ? geometry_key(shape) : std::nullopt;
         if (key) {
             if (const auto it = geometry.find(*key); it != geometry.end()) {
@@ -432,7 +438,8 @@ struct scene_renderer::impl {
             }
         }
         hit = false;
-        auto mesh = std::make_shared<const uploaded_mesh>(upload(build_mesh(shape)));
+        auto mesh = std::make_shared<const uploaded_mesh>(
+            upload(build_mesh(shape, should_stop), should_stop));
         const std::uint64_t charged = uploaded_bytes(*mesh);
         if (!key || charged > geometry_budget) {
             return mesh;
@@ -493,8 +500,41 @@ struct scene_renderer::impl {
     }
 
     render_result render(const protocol::scene& scene, const render_options& options);
+    // render()'s work; throws render_stopped when options.should_stop says stop.
+    void render_into(const protocol::scene& scene, const render_options& options,
+                     render_result& result);
+    // What a render that stopped part-way may have left bound or enabled goes back to what
+    // the next render expects.
+    void reset_draw_state();
     std::variant<std::vector<glm::vec4>, std::string>
     capture(const protocol::scene& scene, std::size_t object_index, const render_options& options);
+};
+
+// A fence wait that cannot come back before the fenced work is done: rasterising a batch takes
+// milliseconds, and a wait that gave up would leave the batch unbounded anyway.
+constexpr GLuint64 fence_wait_ns = 60'000'000'000;
+
+// A fence that goes when it goes out of scope, also when a stop unwinds the draw loop.
+struct fence {
+    GLsync sync = nullptr;
+    fence() = default;
+    fence(const fence&) = delete;
+    fence& operator=(const fence&) = delete;
+    fence(fence&& other) noexcept : sync(std::exchange(other.sync, nullptr)) {}
+    fence& operator=(fence&& other) noexcept {
+        if (this != &other) {
+            reset();
+            sync = std::exchange(other.sync, nullptr);
+        }
+        return *this;
+    }
+    ~fence() { reset(); }
+    void reset() {
+        if (sync != nullptr) {
+            glDeleteSync(sync);
+            sync = nullptr;
+        }
+    }
 };
 
 render_result scene_renderer::impl::render(const protocol::scene& scene,
@@ -504,6 +544,36 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         result.error = "the GL context is unusable: " + context.unusable_reason();
         return result;
     }
+    try {
+        render_into(scene, options, result);
+    } catch (const render_stopped&) {
+        reset_draw_state();
+        result.picture.reset();
+        result.error.clear();
+        result.stopped = true;
+        // Whatever the stop cut short is still pending on the context; it ends on its own and
+        // the next render's work queues behind it. A GL error it raised is no job's fault but
+        // must not be blamed on the next one either.
+        if (auto failure = gl_failure("stopping"); !failure.empty()) {
+            forget_geometry();
+        }
+    }
+    return result;
+}
+
+void scene_renderer::impl::reset_draw_state() {
+    glDisable(GL_BLEND);
+    glDepthMask(GL_TRUE);
+    glBindVertexArray(0);
+    glUseProgram(0);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+}
+
+void scene_renderer::impl::render_into(const protocol::scene& scene, const render_options& options,
+                                       render_result& result) {
+    const stop_poll stop(options.should_stop);
+    stop.check();
     const auto start = clock_type::now();
     context.make_current();
     // Samples beyond what the context's MSAA has (Mesa llvmpipe 22.3.6 stops at 4) are made up
@@ -528,7 +598,7 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         target = make_target(key, result.error);
         if (!target) {
             result.error += gl_failure("framebuffer");
-            return result;
+            return;
         }
     }
     const double aspect = double(scene.image.width) / double(scene.image.height);
@@ -557,7 +627,7 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         const auto program = program_for(variant, false);
         if (const auto* failure = std::get_if<std::string>(&program)) {
             result.error = *failure;
-            return result;
+            return;
         }
         const GLuint id = std::get<GLuint>(program);
         glUseProgram(id);
@@ -571,8 +641,9 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
         std::iota(order.begin(), order.end(), std::size_t{0});
         std::vector<double> depth(scene.objects.size());
         for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+            stop.check();
             bool hit = false;
-            meshes.push_back(geometry_for(scene.objects[i].shape, hit));
+            meshes.push_back(geometry_for(scene.objects[i].shape, hit, options.should_stop));
             ++(hit ? result.geometry_hits : result.geometry_misses);
             depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i]->centre, 1)).z;
         }
@@ -600,7 +671,37 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
             }
             set_object_uniforms(id, scene, scene.objects[i], mesh, view, projection, lights);
             bind_mesh(vertex_layout.id(), mesh);
-            glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
+            const auto batch_indices = static_cast<GLsizei>(
+                std::min<std::uint64_t>(3 * std::uint64_t{options.draw_batch_triangles},
+                                        std::numeric_limits<GLsizei>::max() / 3 * 3));
+            const bool batched =
+                options.should_stop && batch_indices > 0 && mesh.index_count > batch_indices;
+            if (!batched) {
+                stop.check();
+                glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
+                ++result.draw_batches;
+                continue;
+            }
+            // Two batches in flight at most: batch k is binned while k - 1 rasterises, and
+            // k - 2 has finished before k is drawn. A stop is heard before each batch.
+            fence before_last;
+            fence last;
+            for (GLsizei first = 0; first < mesh.index_count; first += batch_indices) {
+                stop.check();
+                if (before_last.sync != nullptr) {
+                    glClientWaitSync(before_last.sync, GL_SYNC_FLUSH_COMMANDS_BIT, fence_wait_ns);
+                }
+                const GLsizei count = std::min(batch_indices, mesh.index_count - first);
+                // The "pointer" is a byte offset into the bound index buffer.
+                glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                               reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first) *
+                                                             sizeof(std::uint32_t)));
+                ++result.draw_batches;
+                before_last = std::move(last);
+                last.reset();
+                last.sync = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+                glFlush(); // rasterise this batch while the next one is binned
+            }
         }
         glDisable(GL_BLEND);
         glDepthMask(GL_TRUE);
@@ -611,7 +712,7 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
     if (auto failure = gl_failure("drawing"); !failure.empty()) {
         forget_geometry();
         result.error = failure;
-        return result;
+        return;
     }
     result.timings.render_ms = elapsed_ms(start);
 
@@ -682,11 +783,10 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
     if (auto failure = gl_failure("reading back"); !failure.empty()) {
         result.error = failure;
-        return result;
+        return;
     }
     result.timings.readback_ms = elapsed_ms(readback_start);
     result.picture = std::move(picture);
-    return result;
 }
 
 std::variant<std::vector<glm::vec4>, std::string>

@@ -545,3 +545,103 @@ TEST_F(SceneRenderer, EarlierJobsLeaveNothingBehindForTheNext) {
 }
 
 } // namespace
+
+namespace {
+
+// Cancellation (render_options::should_stop): a large render stops at a boundary when asked,
+// reports it as stopped rather than as a failure, and leaves the renderer and its geometry
+// cache fit for the next job.
+class StoppedRender : public test::shared_renderer_test {
+protected:
+    // A 2 x 256 x 255 = 130,560-triangle sphere: 8 batches of 16,384 triangles (the last one
+    // short). The radius keeps its geometry apart from every other test's in the shared cache.
+    static protocol::scene large_scene(double radius) {
+        return parse(
+            R"({"image": {"width": 128, "height": 128}, "objects": [{"mesh": {"sphere": {"radius": )" +
+            std::to_string(radius) + R"(, "slices": 256, "stacks": 256}}}]})");
+    }
+    static constexpr std::uint32_t batch = 16'384;
+    static constexpr std::uint32_t total_batches = 8;
+
+    // A predicate that says stop from its `n`th question on, and counts the questions.
+    struct stop_after {
+        std::shared_ptr<int> asked = std::make_shared<int>(0);
+        int n;
+        bool operator()() const { return ++*asked >= n; }
+    };
+};
+
+TEST_F(StoppedRender, BatchesDrawTheSamePixelsAsOneCall) {
+    renderer::scene_renderer& r = shared_renderer();
+    const auto scene = large_scene(0.9);
+    const auto whole = r.render(scene);
+    ASSERT_TRUE(whole.picture) << whole.error;
+    EXPECT_EQ(whole.draw_batches, 1u); // no predicate: one draw call
+    const auto batched =
+        r.render(scene, {.should_stop = [] { return false; }, .draw_batch_triangles = batch});
+    ASSERT_TRUE(batched.picture) << batched.error;
+    EXPECT_FALSE(batched.stopped);
+    EXPECT_EQ(batched.draw_batches, total_batches);
+    EXPECT_EQ(batched.picture->samples_8bit, whole.picture->samples_8bit);
+}
+
+TEST_F(StoppedRender, StopsBetweenDrawBatchesAndTheNextRenderIsWhole) {
+    renderer::scene_renderer& r = shared_renderer();
+    const auto scene = large_scene(0.91);
+    const auto reference = r.render(scene);
+    ASSERT_TRUE(reference.picture) << reference.error;
+
+    // Cached now, so the questions are: the start, the object, then one before each batch.
+    const stop_after stop{.n = 5};
+    const auto stopped = r.render(scene, {.should_stop = stop, .draw_batch_triangles = batch});
+    EXPECT_TRUE(stopped.stopped);
+    EXPECT_FALSE(stopped.picture);
+    EXPECT_TRUE(stopped.error.empty()) << stopped.error;
+    EXPECT_GT(stopped.draw_batches, 0u);
+    EXPECT_LT(stopped.draw_batches, total_batches);
+    EXPECT_EQ(*stop.asked, 5);
+    EXPECT_TRUE(r.usable());
+
+    // The same renderer draws the same scene whole, and another scene as it should.
+    const auto again = r.render(scene);
+    ASSERT_TRUE(again.picture) << again.error;
+    EXPECT_EQ(again.picture->samples_8bit, reference.picture->samples_8bit);
+    const auto other = parse(std::string(protocol::default_scene_json()));
+    renderer::scene_renderer fresh(renderer::gl_context::create());
+    const auto expected = fresh.render(other);
+    const auto after = r.render(other);
+    ASSERT_TRUE(after.picture && expected.picture);
+    EXPECT_EQ(after.picture->samples_8bit, expected.picture->samples_8bit);
+}
+
+TEST_F(StoppedRender, StopsWhileBuildingGeometryAndCachesNothingHalfBuilt) {
+    renderer::scene_renderer& r = shared_renderer();
+    const auto scene = large_scene(0.92);
+    const std::uint64_t cached_before = r.geometry_cache_bytes();
+    // The start and the object pass; the sphere's builder asks next, every 64k of work.
+    const stop_after stop{.n = 3};
+    const auto stopped = r.render(scene, {.should_stop = stop, .draw_batch_triangles = batch});
+    EXPECT_TRUE(stopped.stopped);
+    EXPECT_EQ(stopped.draw_batches, 0u);
+    EXPECT_EQ(*stop.asked, 3);
+    EXPECT_EQ(r.geometry_cache_bytes(), cached_before);
+
+    const auto whole = r.render(scene);
+    ASSERT_TRUE(whole.picture) << whole.error;
+    EXPECT_EQ(whole.geometry_misses, 1u); // built now, whole
+    renderer::scene_renderer fresh(renderer::gl_context::create(), 0);
+    const auto expected = fresh.render(scene);
+    ASSERT_TRUE(expected.picture) << expected.error;
+    EXPECT_EQ(whole.picture->samples_8bit, expected.picture->samples_8bit);
+}
+
+TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
+    const auto result = shared_renderer().render(parse(std::string(protocol::default_scene_json())),
+                                                 {.should_stop = [] {
+                                                     return false;
+                                                 }});
+    ASSERT_TRUE(result.picture) << result.error;
+    EXPECT_EQ(result.draw_batches, 1u);
+}
+
+} // namespace

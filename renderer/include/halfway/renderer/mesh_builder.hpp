@@ -4,6 +4,7 @@
 // with their faces triangulated and their normals taken or computed per protocol.md section 4.
 
 #include <halfway/protocol/scene.hpp>
+#include <halfway/renderer/cancellation.hpp>
 #include <halfway/renderer/mesh_data.hpp>
 
 namespace halfway::renderer {
@@ -35,8 +36,12 @@ inline constexpr double zero_area_factor = 64.0;
 // relative to its first vertex, scaled by one power of two for the whole mesh (so the area
 // weights of all faces share one scale, and no sum can overflow, at any position or size);
 // see normal_frame in mesh_builder.cpp.
-mesh_data build_mesh(const protocol::mesh& shape);
+//
+// `should_stop` is asked about every 64k faces, vertices or triangles of work; when it says
+// stop, render_stopped is thrown (cancellation.hpp) and nothing is returned.
+mesh_data build_mesh(const protocol::mesh& shape, const stop_predicate& should_stop = {});
 
-mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape);
+mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
+                              const stop_predicate& should_stop = {});
 
 } // namespace halfway::renderer

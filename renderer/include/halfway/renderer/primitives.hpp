@@ -15,8 +15,12 @@
 // The parameters are those of a validated scene (protocol::parse_scene); with them every
 // index fits in 32 bits. A builder given counts whose indices would not fit throws
 // std::length_error.
+//
+// Each builder asks `should_stop` (cancellation.hpp) about every 64k vertices or triangles of
+// work and throws render_stopped when it says stop; an empty one is never asked.
 
 #include <halfway/protocol/scene.hpp>
+#include <halfway/renderer/cancellation.hpp>
 #include <halfway/renderer/mesh_data.hpp>
 
 namespace halfway::renderer {
@@ -30,14 +34,14 @@ namespace halfway::renderer {
 // (i, j) (i+1, j+1) (i, j+1) (left out in the first row, i = 0).
 //   vertices  = (stacks + 1) (slices + 1)
 //   triangles = 2 slices (stacks - 1)
-mesh_data build_sphere(const protocol::sphere& shape);
+mesh_data build_sphere(const protocol::sphere& shape, const stop_predicate& should_stop = {});
 
 // Axis-aligned box centred on the origin with full extents `size`: 4 vertices per face with
 // the flat face normal, faces in the order +x, -x, +y, -y, +z, -z, each split along the
 // diagonal from its first corner.
 //   vertices  = 24
 //   triangles = 12
-mesh_data build_box(const protocol::box& shape);
+mesh_data build_box(const protocol::box& shape, const stop_predicate& should_stop = {});
 
 // Grid in the xz-plane through the origin, facing +y, extents size.x by size.y (along z).
 // Vertex (a, b), a in 0..divisions_x along x, b in 0..divisions_z along z, has index
@@ -46,7 +50,7 @@ mesh_data build_box(const protocol::box& shape);
 // evenly spaced and the outer ones lie exactly at +-size / 2.
 //   vertices  = (divisions_x + 1) (divisions_z + 1)
 //   triangles = 2 divisions_x divisions_z
-mesh_data build_plane(const protocol::plane& shape);
+mesh_data build_plane(const protocol::plane& shape, const stop_predicate& should_stop = {});
 
 // Cylinder around the y axis, centred, from y = -height / 2 to +height / 2.
 // Side: vertex (i, j), i in 0..stacks (bottom to top), j in 0..slices, index i (slices + 1) + j,
@@ -58,7 +62,7 @@ mesh_data build_plane(const protocol::plane& shape);
 // own normal.
 //   vertices  = (stacks + 1) (slices + 1) + (caps ? 2 (slices + 2) : 0)
 //   triangles = 2 slices stacks           + (caps ? 2 slices : 0)
-mesh_data build_cylinder(const protocol::cylinder& shape);
+mesh_data build_cylinder(const protocol::cylinder& shape, const stop_predicate& should_stop = {});
 
 // Cone around the y axis, base of radius r at y = -height / 2, apex at +height / 2.
 // Side: vertex (i, j), i in 0..stacks (base to apex), j in 0..slices, index i (slices + 1) + j,
@@ -69,7 +73,7 @@ mesh_data build_cylinder(const protocol::cylinder& shape);
 // With the cap, then the base cap as the cylinder's (centre, slices + 1 rim vertices, normal -y).
 //   vertices  = (stacks + 1) (slices + 1) + (cap ? slices + 2 : 0)
 //   triangles = slices (2 stacks - 1)     + (cap ? slices : 0)
-mesh_data build_cone(const protocol::cone& shape);
+mesh_data build_cone(const protocol::cone& shape, const stop_predicate& should_stop = {});
 
 // Torus around the y axis: vertex (i, j), i in 0..slices around the y axis (angle p),
 // j in 0..stacks around the tube (angle s = 2 pi j / stacks, s = 0 on the outer equator, rising
@@ -78,6 +82,6 @@ mesh_data build_cone(const protocol::cone& shape);
 // gives the triangles (i, j) (i+1, j) (i+1, j+1) and (i, j) (i+1, j+1) (i, j+1).
 //   vertices  = (slices + 1) (stacks + 1)
 //   triangles = 2 slices stacks
-mesh_data build_torus(const protocol::torus& shape);
+mesh_data build_torus(const protocol::torus& shape, const stop_predicate& should_stop = {});
 
 } // namespace halfway::renderer

@@ -3,6 +3,7 @@
 // Turns a validated scene into pixels with one GL context. No EGL or GL headers here.
 
 #include <halfway/protocol/scene.hpp>
+#include <halfway/renderer/cancellation.hpp>
 #include <halfway/renderer/gl_context.hpp>
 #include <halfway/renderer/image.hpp>
 
@@ -26,6 +27,21 @@ struct render_options {
     // exactly when the samples are not float (the product's rule). Set it to read float
     // samples of what the 8-bit image would show before quantization (accuracy measurements).
     std::optional<bool> clamp_colour{};
+    // Asked before each object's geometry is built, about every 64k vertices or triangles
+    // while it is built, and before each draw batch; when it says stop, the render ends there
+    // (render_result::stopped). Empty: the render always runs to its end.
+    stop_predicate should_stop{};
+    // With should_stop set, an object of more triangles than this is drawn in batches of this
+    // many, and before each batch is drawn the one before the last has finished rasterising
+    // (a fence), so that a stop is heard within about two batches of work however large the
+    // mesh. llvmpipe defers rasterisation until a flush, so without that wait one draw call
+    // could not be interrupted at all. Smaller objects, and every object when should_stop is
+    // empty or this is 0, are drawn in one call.
+    std::uint32_t draw_batch_triangles = default_draw_batch_triangles;
+
+    // Of the standard benchmark scenes (bench/standard_scenes.hpp) only S3's 200k-triangle mesh
+    // is drawn in batches (4); docs/daemon.md has what that costs and the stop latency.
+    static constexpr std::uint32_t default_draw_batch_triangles = 65536;
 };
 
 struct render_timings {
@@ -41,6 +57,11 @@ struct render_result {
     // this render (misses); scene_renderer's geometry cache.
     std::uint32_t geometry_hits = 0;
     std::uint32_t geometry_misses = 0;
+    // The render ended early because render_options::should_stop said so: no picture, no
+    // error, and the renderer is as usable as before (nothing half-built is cached).
+    bool stopped = false;
+    // Draw calls issued: one per object, or per batch of a batched object.
+    std::uint32_t draw_batches = 0;
 };
 
 // Renders scenes with the gl_context it owns. Threading: like its context, a scene_renderer
