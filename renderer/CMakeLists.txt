@@ -20,6 +20,7 @@ add_library(halfway_renderer
     src/newell.cpp
     src/normal_matrix.cpp
     src/primitives.cpp
+    src/render_cost.cpp
     src/scene_renderer.cpp
     src/shader_variant.cpp
     src/triangulate.cpp
