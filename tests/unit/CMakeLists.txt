@@ -12,6 +12,9 @@ halfway_add_gtest(protocol_test TIER unit
     LIBS halfway::protocol)
 # mesh_cache_test looks at the structural scan behind the cache (protocol/src/mesh_spans.hpp).
 target_include_directories(protocol_test PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
+# The render cost model; S1-S4 come from the benchmarks' definitions (bench/standard_scenes.hpp).
+halfway_add_gtest(render_cost_test TIER unit SOURCES render_cost_test.cpp LIBS halfway::renderer)
+target_include_directories(render_cost_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)
 add_subdirectory(geometry)
 add_subdirectory(reference)
 add_subdirectory(server)
