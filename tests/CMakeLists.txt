@@ -33,12 +33,7 @@ add_test(NAME cli COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/chec
                           $<TARGET_FILE:halfway>)
 set_tests_properties(cli PROPERTIES LABELS integration TIMEOUT 120)
 
-# The fuzz target's stored corpus and the scene corpus, replayed as a plain test.
-add_executable(fuzz_replay fuzz/parse_scene_fuzzer.cpp fuzz/replay_main.cpp)
-target_link_libraries(fuzz_replay PRIVATE halfway::protocol)
-halfway_target_defaults(fuzz_replay)
-add_test(NAME fuzz_replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/scenes
-                                  ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus)
-set_tests_properties(fuzz_replay PROPERTIES LABELS unit TIMEOUT 300)
+# The fuzz targets' stored corpora replayed as plain tests; libFuzzer builds under HALFWAY_FUZZ.
+add_subdirectory(fuzz)
 add_subdirectory(gl)
 add_subdirectory(integration)

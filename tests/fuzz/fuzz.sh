@@ -1,21 +1,108 @@
 #!/usr/bin/env bash
-# Fuzzes the scene parser with libFuzzer for SECONDS (default 60), seeded from the scene corpus.
-# New inputs stay in a temporary folder; copy the small ones that found bugs into tests/fuzz/corpus/;
-# a crash leaves crash-* files in build-fuzz/. Needs clang-14 and libclang-rt-14-dev (installed if absent).
+# Builds the libFuzzer targets of tests/fuzz (HALFWAY_FUZZ=ON, clang-14, ASan + UBSan) in
+# build-fuzz and runs each for SECONDS (default 60) on a copy of its committed corpus,
+# one after another. Fails when any target crashes, leaks, breaks an invariant or times out on an
+# input; the input that did it is left in build-fuzz/artifacts/<target>/. Prints, per target,
+# the executions, executions per second, inputs added and coverage at start and end.
+#
+#   tests/fuzz/fuzz.sh [SECONDS] [TARGET...]        fuzz (all targets when none are named)
+#   FUZZ_UPDATE_CORPUS=1 tests/fuzz/fuzz.sh ...      then minimise each corpus and what the run
+#                                                   found into tests/fuzz/corpus/<target>/ (-merge=1)
+#
+# Needs clang-14 and libclang-rt-14-dev (installed if absent, as root or with sudo).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+
 seconds=${1:-60}
+shift || true
+all_targets=(parse_scene mesh_spans http_headers)
+targets=("$@")
+if [ ${#targets[@]} -eq 0 ]; then
+    targets=("${all_targets[@]}")
+fi
+
+log() { printf '==> %s\n' "$*" >&2; }
+
+missing=()
 for package in clang-14 libclang-rt-14-dev; do
     dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q 'install ok installed' ||
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$package" >/dev/null
+        missing+=("$package")
 done
-[ -d build/protocol/embedded ] || cmake -S . -B build -G Ninja >/dev/null
-out=build-fuzz
-mkdir -p "$out" tests/fuzz/corpus
-clang++-14 -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -Iprotocol/include -Iprotocol/src \
-    tests/fuzz/parse_scene_fuzzer.cpp protocol/src/*.cpp build/protocol/embedded/*.cpp \
-    -o "$out/parse_scene_fuzzer"
+if [ ${#missing[@]} -gt 0 ]; then
+    sudo=()
+    [ "$(id -u)" -eq 0 ] || sudo=(sudo)
+    log "installing ${missing[*]}"
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        "${missing[@]}" >/dev/null
+fi
+
+build=build-fuzz
+log "building the fuzz targets in $build"
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+    -DHALFWAY_WERROR=ON -DHALFWAY_FUZZ=ON >/dev/null
+cmake --build "$build" --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
+
+# Per target: the dictionary and the seed folders fuzzed along with the corpus (read only).
+dictionary_of() {
+    case $1 in
+    parse_scene | mesh_spans) echo tests/fuzz/scene.dict ;;
+    http_headers) echo tests/fuzz/http_headers.dict ;;
+    esac
+}
+seeds_of() {
+    case $1 in
+    parse_scene) echo tests/data/scenes/valid tests/data/scenes/invalid ;;
+    esac
+}
+max_len_of() {
+    case $1 in
+    http_headers) echo 512 ;;
+    *) echo 4096 ;;
+    esac
+}
+
 work=$(mktemp -d)
-cp tests/data/scenes/valid/*.json tests/data/scenes/invalid/*.json "$work"/
-"$out/parse_scene_fuzzer" -max_total_time="$seconds" -max_len=4096 -dict=tests/fuzz/scene.dict \
-    -artifact_prefix="$out/" "$work" tests/fuzz/corpus
+trap 'rm -rf "$work"' EXIT
+summary=()
+failed=0
+for target in "${targets[@]}"; do
+    corpus=tests/fuzz/corpus/$target
+    artifacts=$build/artifacts/$target
+    mkdir -p "$artifacts" "$work/$target"
+    cp "$corpus"/* "$work/$target"/
+    # shellcheck disable=SC2046 # the seed folders are words
+    set +e
+    "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -timeout=25 \
+        -max_len="$(max_len_of "$target")" -dict="$(dictionary_of "$target")" \
+        -artifact_prefix="$artifacts/" -print_final_stats=1 \
+        "$work/$target" $(seeds_of "$target") >"$work/$target.log" 2>&1
+    status=$?
+    set -e
+    # libFuzzer's own lines: "#N INITED cov: C ft: F corp: ..." then "#N DONE cov: ...".
+    start_cov=$(sed -n 's/.*INITED cov: \([0-9]*\) ft: \([0-9]*\).*/\1 \2/p' "$work/$target.log" | tail -1)
+    end_cov=$(sed -n 's/.*DONE *cov: \([0-9]*\) ft: \([0-9]*\).*/\1 \2/p' "$work/$target.log" | tail -1)
+    stat() { sed -n "s/^stat::$1: *//p" "$work/$target.log" | tail -1; }
+    result=ok
+    if [ $status -ne 0 ]; then
+        result="FAILED (exit $status; see $artifacts/)"
+        failed=1
+        tail -n 60 "$work/$target.log" >&2
+    fi
+    summary+=("$(printf '%-13s %10s %8s %6s %6s %14s %14s  %s' "$target" \
+        "$(stat number_of_executed_units)" "$(stat average_exec_per_sec)" \
+        "$(stat new_units_added)" "$(find "$work/$target" -type f | wc -l)" \
+        "${start_cov:-?}" "${end_cov:-?}" "$result")")
+    if [ $status -eq 0 ] && [ "${FUZZ_UPDATE_CORPUS:-0}" = 1 ]; then
+        log "minimising $corpus"
+        mkdir -p "$work/$target.merged"
+        "$build/tests/fuzz/fuzz_$target" -merge=1 -max_len="$(max_len_of "$target")" \
+            "$work/$target.merged" "$corpus" "$work/$target" >>"$work/$target.log" 2>&1
+        rm -f "$corpus"/*
+        cp "$work/$target.merged"/* "$corpus"/
+    fi
+done
+
+printf '%-13s %10s %8s %6s %6s %14s %14s  %s\n' target executions exec/s added corpus \
+    'cov ft (start)' 'cov ft (end)' result
+printf '%s\n' "${summary[@]}"
+exit $failed
