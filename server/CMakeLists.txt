@@ -1,23 +1,32 @@
-# server: the halfwayd daemon on Boost.Beast / Boost.Asio: listener, sessions, the bounded job
-# queue, the render workers (each owning its GL context on its own thread), signals and the one
-# mapping from protocol error codes to HTTP statuses. See docs/daemon.md.
+# server: the halfwayd daemon on Boost.Beast / Boost.Asio: listener, the transport session, the
+# route table and its endpoints, the bounded job queue, the render workers (each owning its GL
+# context on its own thread), signals and the one mapping from protocol error codes to HTTP
+# statuses. See docs/daemon.md.
 find_package(Boost 1.81 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_library(halfway_server
     src/app_state.cpp
     src/canary.cpp
+    src/endpoints/jobs_endpoint.cpp
+    src/endpoints/operations_endpoint.cpp
+    src/endpoints/render_endpoint.cpp
+    src/endpoints/render_request.cpp
+    src/endpoints/static_endpoint.cpp
+    src/halfway_routes.cpp
     src/http_negotiation.cpp
     src/http_problem.cpp
+    src/http_session.cpp
     src/job_queue.cpp
     src/job_store.cpp
     src/listener.cpp
     src/metrics.cpp
     src/render_flights.cpp
+    src/responses.cpp
     src/result_cache.cpp
+    src/route_table.cpp
     src/server.cpp
     src/server_config.cpp
-    src/session.cpp
     src/static_files.cpp
     src/worker_pool.cpp
 )

@@ -2,6 +2,7 @@
 // docs/daemon.md.
 
 #include <halfway/protocol/limits.hpp>
+#include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/server.hpp>
 
 #include <algorithm>
@@ -172,6 +173,7 @@ std::vector<option> make_options() {
 
 void print_usage(std::ostream& out, const std::vector<option>& options) {
     out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--static DIR] [--LIMIT=N]...\n"
+           "       halfwayd --routes    print the route table as JSON and exit\n"
            "\n"
            "Serves the halfway render API over HTTP/1.1 (docs/daemon.md). Prints\n"
            "'listening on http://ADDR:PORT' as the first line on stdout once accepting.\n"
@@ -219,6 +221,11 @@ int main(int argc, char** argv) {
         const std::string& arg = args[i];
         if (arg == "--help" || arg == "-h") {
             print_usage(std::cout, options);
+            return server::exit_ok;
+        }
+        if (arg == "--routes") {
+            // The route table as JSON ({"pattern": ["METHOD", ...]}), for checks and docs.
+            std::cout << server::describe_routes(config).dump(2) << "\n";
             return server::exit_ok;
         }
         if (arg.rfind("--", 0) != 0) {

@@ -1,13 +1,14 @@
 #include <halfway/server/listener.hpp>
-#include <halfway/server/session.hpp>
 
 #include <iostream>
 
 namespace halfway::server {
 
 listener::listener(net::io_context& context, const tcp::endpoint& endpoint,
-                   std::shared_ptr<app_state> state)
-    : context_(context), acceptor_(net::make_strand(context)), state_(std::move(state)) {
+                   std::shared_ptr<const transport_settings> settings,
+                   std::shared_ptr<const request_handler> handler)
+    : context_(context), acceptor_(net::make_strand(context)), settings_(std::move(settings)),
+      handler_(std::move(handler)) {
     acceptor_.open(endpoint.protocol());
     acceptor_.set_option(net::socket_base::reuse_address(true));
     acceptor_.bind(endpoint);
@@ -40,7 +41,7 @@ void listener::on_accept(beast::error_code ec, tcp::socket socket) {
         // Out of descriptors and the like: this connection is lost, the listener goes on.
         std::cerr << "halfwayd: accept: " << ec.message() << "\n";
     } else {
-        std::make_shared<session>(std::move(socket), state_)->run();
+        std::make_shared<http_session<tcp>>(std::move(socket), settings_, handler_)->run();
     }
     do_accept();
 }

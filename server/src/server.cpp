@@ -1,4 +1,5 @@
 #include <halfway/server/app_state.hpp>
+#include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/listener.hpp>
 #include <halfway/server/net.hpp>
 #include <halfway/server/server.hpp>
@@ -68,7 +69,9 @@ int run_server(const server_config& config, std::ostream& announce) {
     // only need more threads calling run().
     net::io_context context{1};
     auto accepting = std::make_shared<listener>(
-        context, tcp::endpoint{net::ip::make_address(config.bind), config.port}, state);
+        context, tcp::endpoint{net::ip::make_address(config.bind), config.port},
+        std::make_shared<const transport_settings>(transport_settings_of(config)),
+        make_request_handler(state));
     accepting->run();
 
     bool timed_out = false;

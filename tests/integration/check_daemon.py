@@ -49,6 +49,7 @@ class Daemon:
 
     def __init__(self, binary, *args, env_extra=None, result_cache=False):
         self.log = tempfile.TemporaryFile()
+        self.binary = binary
         env = dict(os.environ)
         env.update(env_extra or {})
         # Without the result cache unless asked: most checks count renders of repeated scenes.
@@ -377,11 +378,16 @@ def check_openapi(daemon, default_scene):
     document = json.loads(body)
     check(document.get("openapi") == "3.1.0", "openapi: version 3.1.0", document.get("openapi"))
     paths = document.get("paths", {})
-    served = {"/v1/render", "/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/image", "/healthz",
-              "/readyz", "/v1/info", "/v1/openapi.json", "/v1/scene.schema.json",
-              "/v1/default-scene.json", "/metrics"}
-    check(set(paths) == served, "openapi: documents exactly the served routes",
-          sorted(set(paths) ^ served))
+    # The daemon's own route table is the one list of routes.
+    routes = json.loads(subprocess.run([daemon.binary, "--routes"], check=True,
+                                       capture_output=True).stdout)
+    served = set(routes)
+    check(set(paths) == served and len(served) >= 11,
+          "openapi: documents exactly the served routes", sorted(set(paths) ^ served))
+    for path, methods in routes.items():
+        check({m.lower() for m in methods} == set(paths.get(path, {})),
+              f"openapi: {path} documents exactly the methods the route table serves",
+              (sorted(methods), sorted(paths.get(path, {}))))
     # A real job for the templated paths, done before they are probed.
     job_id = post_job(daemon, default_scene)[2].get("id", "0" * 32)
     wait_for_job(daemon, job_id)

@@ -1,13 +1,15 @@
 #pragma once
 
-#include <halfway/server/app_state.hpp>
+#include <halfway/server/exchange.hpp>
+#include <halfway/server/http_session.hpp>
 #include <halfway/server/net.hpp>
 
 #include <memory>
 
 namespace halfway::server {
 
-// Accepts connections and starts a session for each, as in Beast's async server examples.
+// Accepts connections and starts a transport session (http_session) for each, as in Beast's
+// async server examples.
 //
 // Executors: the acceptor runs on a strand of its own, and every accepted socket is given a
 // fresh strand (make_strand) before the session exists, so a session cannot forget to use one.
@@ -16,7 +18,8 @@ public:
     // Opens, binds and listens at once (throws beast::system_error: a daemon that cannot bind
     // should die at start, loudly).
     listener(net::io_context& context, const tcp::endpoint& endpoint,
-             std::shared_ptr<app_state> state);
+             std::shared_ptr<const transport_settings> settings,
+             std::shared_ptr<const request_handler> handler);
 
     tcp::endpoint local_endpoint() const { return acceptor_.local_endpoint(); }
     void run();
@@ -29,7 +32,8 @@ private:
 
     net::io_context& context_;
     tcp::acceptor acceptor_;
-    std::shared_ptr<app_state> state_;
+    std::shared_ptr<const transport_settings> settings_;
+    std::shared_ptr<const request_handler> handler_;
 };
 
 } // namespace halfway::server

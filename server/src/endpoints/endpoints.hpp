@@ -1,0 +1,50 @@
+#pragma once
+
+// The handlers behind halfway's routes (halfway_routes.cpp holds the table). Each answers
+// through its exchange, at once or later on the exchange's executor.
+
+#include <halfway/server/app_state.hpp>
+#include <halfway/server/exchange.hpp>
+#include <halfway/server/route_table.hpp>
+
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace halfway::server::endpoints {
+
+using state_ptr = std::shared_ptr<app_state>;
+
+// What POST /v1/render and POST /v1/jobs both check before anything is queued: the media
+// types, the deadline header and the scene.
+struct render_request {
+    protocol::scene scene;
+    renderer::image_format format = renderer::image_format::png;
+    std::string etag;
+    std::chrono::milliseconds deadline{0};
+};
+// The checked request, or nullopt when a check failed and `request` has been answered.
+std::optional<render_request> accept_render_request(app_state& state, const exchange& request);
+
+// render_endpoint.cpp: POST /v1/render.
+void render(const state_ptr& state, const exchange_ptr& request);
+
+// jobs_endpoint.cpp: POST /v1/jobs, GET/HEAD/DELETE /v1/jobs/{id}, GET/HEAD .../image.
+void post_job(const state_ptr& state, const exchange_ptr& request);
+void job(const state_ptr& state, const exchange_ptr& request, std::string_view id);
+void job_image(const state_ptr& state, const exchange_ptr& request, std::string_view id);
+
+// operations_endpoint.cpp
+void healthz(const exchange_ptr& request);
+void readyz(const state_ptr& state, const exchange_ptr& request);
+void info(const state_ptr& state, const exchange_ptr& request);
+void metrics(const state_ptr& state, const exchange_ptr& request);
+void openapi(const exchange_ptr& request);
+void scene_schema(const exchange_ptr& request);
+void default_scene(const exchange_ptr& request);
+
+// static_endpoint.cpp: a file of --static for GET and HEAD, else 404. Labels the request.
+void static_file_or_not_found(const state_ptr& state, const exchange_ptr& request);
+
+} // namespace halfway::server::endpoints

@@ -1,0 +1,91 @@
+#include "../embedded.hpp"
+#include "endpoints.hpp"
+
+#include <halfway/protocol/parse.hpp>
+#include <halfway/server/responses.hpp>
+
+namespace halfway::server::endpoints {
+
+namespace {
+
+nlohmann::json media_types_json() {
+    nlohmann::json types = nlohmann::json::array();
+    for (const auto format :
+         {renderer::image_format::png, renderer::image_format::exr, renderer::image_format::tiff}) {
+        types.push_back(renderer::media_type(format));
+    }
+    return types;
+}
+
+} // namespace
+
+void healthz(const exchange_ptr& request) {
+    request->respond(json_response(http::status::ok, {{"status", "ok"}}, request->version()));
+}
+
+void readyz(const state_ptr& state, const exchange_ptr& request) {
+    const nlohmann::json report{{"workers", state->workers.size()},
+                                {"ready_workers", state->workers.ready_count()},
+                                {"busy_workers", state->workers.busy_count()},
+                                {"queue_depth", state->queue.depth()},
+                                {"queue_capacity", state->queue.capacity()},
+                                {"draining", state->draining.load()}};
+    if (state->ready()) {
+        request->respond(json_response(http::status::ok, {{"status", "ready"}, {"report", report}},
+                                       request->version()));
+        return;
+    }
+    request->respond(problem_response(protocol::error_code::not_ready,
+                                      "not ready: " + report.dump(), request->version(),
+                                      http::status::service_unavailable));
+}
+
+void info(const state_ptr& state, const exchange_ptr& request) {
+    const auto backend = state->workers.backend();
+    request->respond(json_response(http::status::ok,
+                                   {{"version", app_state::version()},
+                                    {"renderer_version", app_state::renderer_version()},
+                                    {"gl_vendor", backend.gl_vendor},
+                                    {"gl_renderer", backend.gl_renderer},
+                                    {"gl_version", backend.gl_version},
+                                    {"egl_platform", backend.platform},
+                                    {"device", backend.device},
+                                    {"workers", state->workers.size()},
+                                    {"queue_capacity", state->queue.capacity()},
+                                    {"limits", protocol::to_json(state->config.limits)},
+                                    {"media_types", media_types_json()},
+                                    {"deadline_header", deadline_header}},
+                                   request->version()));
+}
+
+void metrics(const state_ptr& state, const exchange_ptr& request) {
+    const auto now = std::chrono::steady_clock::now();
+    request->respond(text_response(
+        state->metrics.exposition({.queue_depth = state->queue.depth(),
+                                   .busy_workers = state->workers.busy_count(),
+                                   .ready_workers = state->workers.ready_count(),
+                                   .result_store_bytes = state->jobs.bytes(now),
+                                   .stored_jobs = state->jobs.size(now),
+                                   .result_cache_bytes = state->results.bytes(),
+                                   .mesh_cache_bytes = state->meshes.bytes(),
+                                   .mesh_cache_hits = state->meshes.hits(),
+                                   .mesh_cache_misses = state->meshes.misses(),
+                                   .geometry_cache_bytes = state->workers.geometry_cache_bytes()}),
+        "text/plain; version=0.0.4; charset=utf-8", request->version()));
+}
+
+void openapi(const exchange_ptr& request) {
+    request->respond(text_response(openapi_json(), "application/json", request->version()));
+}
+
+void scene_schema(const exchange_ptr& request) {
+    request->respond(text_response(protocol::scene_schema_json(), "application/schema+json",
+                                   request->version()));
+}
+
+void default_scene(const exchange_ptr& request) {
+    request->respond(
+        text_response(protocol::default_scene_json(), "application/json", request->version()));
+}
+
+} // namespace halfway::server::endpoints

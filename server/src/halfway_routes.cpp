@@ -1,0 +1,112 @@
+#include "endpoints/endpoints.hpp"
+
+#include <halfway/server/halfway_routes.hpp>
+
+namespace halfway::server {
+
+namespace {
+
+using verb = http::verb;
+
+// The request_handler of the daemon: the route table and the state it answers from.
+class halfway_handler : public request_handler {
+public:
+    explicit halfway_handler(std::shared_ptr<app_state> state)
+        : state_(std::move(state)), routes_(halfway_routes(state_)) {}
+
+    std::string next_request_id() const override { return state_->next_request_id(); }
+    bool draining() const override { return state_->draining.load(); }
+    void handle(exchange_ptr request) const override { routes_.dispatch(request); }
+    void answered(std::string_view route, unsigned status, double ms) const override {
+        // Every 404 is "other", whatever the path: unknown ids do not grow the label set.
+        state_->metrics.count_request(status == 404 ? std::string_view("other") : route, status,
+                                      ms);
+    }
+
+private:
+    std::shared_ptr<app_state> state_;
+    route_table routes_;
+};
+
+} // namespace
+
+route_table halfway_routes(const std::shared_ptr<app_state>& state) {
+    namespace ep = endpoints;
+    // A handler for a route that needs neither the state nor a parameter.
+    const auto plain = [](void (*handler)(const exchange_ptr&)) {
+        return [handler](const exchange_ptr& exchanged, const route_parameters&) {
+            handler(exchanged);
+        };
+    };
+    // One that needs the state.
+    const auto stateful = [state](void (*handler)(const ep::state_ptr&, const exchange_ptr&)) {
+        return [state, handler](const exchange_ptr& exchanged, const route_parameters&) {
+            handler(state, exchanged);
+        };
+    };
+    // One that needs the state and the {id}.
+    const auto with_id = [state](void (*handler)(const ep::state_ptr&, const exchange_ptr&,
+                                                 std::string_view)) {
+        return [state, handler](const exchange_ptr& exchanged, const route_parameters& parameters) {
+            handler(state, exchanged, parameters.id);
+        };
+    };
+    std::vector<route> routes{
+        {{verb::post}, "/v1/render", "/v1/render", stateful(ep::render)},
+        {{verb::post}, "/v1/jobs", "/v1/jobs", stateful(ep::post_job)},
+        {{verb::get, verb::head, verb::delete_},
+         "/v1/jobs/{id}",
+         "/v1/jobs/{id}",
+         with_id(ep::job)},
+        {{verb::get, verb::head},
+         "/v1/jobs/{id}/image",
+         "/v1/jobs/{id}/image",
+         with_id(ep::job_image)},
+        {{verb::get, verb::head}, "/healthz", "/healthz", plain(ep::healthz)},
+        {{verb::get, verb::head}, "/readyz", "/readyz", stateful(ep::readyz)},
+        {{verb::get, verb::head}, "/v1/info", "/v1/info", stateful(ep::info)},
+        {{verb::get, verb::head},
+         "/v1/scene.schema.json",
+         "/v1/scene.schema.json",
+         plain(ep::scene_schema)},
+        {{verb::get, verb::head},
+         "/v1/default-scene.json",
+         "/v1/default-scene.json",
+         plain(ep::default_scene)},
+        {{verb::get, verb::head}, "/metrics", "/metrics", stateful(ep::metrics)},
+        {{verb::get, verb::head}, "/v1/openapi.json", "/v1/openapi.json", plain(ep::openapi)},
+    };
+    return route_table(std::move(routes),
+                       [state](const exchange_ptr& exchanged, const route_parameters&) {
+                           ep::static_file_or_not_found(state, exchanged);
+                       });
+}
+
+nlohmann::json describe_routes(const server_config& config) {
+    // The state is made, not started: no worker thread, no GL context.
+    const auto table = halfway_routes(std::make_shared<app_state>(config));
+    nlohmann::json described = nlohmann::json::object();
+    for (const auto& served : table.routes()) {
+        auto& methods = described[served.pattern] = nlohmann::json::array();
+        for (const auto method : served.methods) {
+            methods.push_back(std::string(http::to_string(method)));
+        }
+    }
+    return described;
+}
+
+std::shared_ptr<const request_handler> make_request_handler(std::shared_ptr<app_state> state) {
+    return std::make_shared<const halfway_handler>(std::move(state));
+}
+
+transport_settings transport_settings_of(const server_config& config) {
+    return {.max_header_bytes = config.max_header_bytes,
+            .max_body_bytes = config.limits.max_body_bytes,
+            .header_timeout = config.header_timeout,
+            .idle_timeout = config.idle_timeout,
+            .body_timeout = config.body_timeout,
+            .write_timeout = config.write_timeout,
+            .server_header = "halfwayd/" + std::string(app_state::version())};
+}
+
+} // namespace halfway::server
