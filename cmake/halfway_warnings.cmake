@@ -16,6 +16,13 @@ if(halfway_sanitize MATCHES "^(on|yes|true|1|address)$")
                                -fno-sanitize-recover=all)
 elseif(halfway_sanitize STREQUAL "thread")
     set(halfway_sanitize_flags -fsanitize=thread -fno-omit-frame-pointer)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+        # GCC warns that TSan does not model std::atomic_thread_fence, which Boost.Asio's
+        # std_fenced_block puts around every handler. The handoff between threads that the
+        # fence backs up goes through the scheduler's mutex, which TSan does see (clang's
+        # TSan ignores the fence the same way, silently).
+        target_compile_options(halfway_build_flags INTERFACE -Wno-tsan)
+    endif()
 elseif(NOT halfway_sanitize MATCHES "^(off|no|false|0|)$")
     message(FATAL_ERROR "HALFWAY_SANITIZE is OFF, address (or ON) or thread, not '${HALFWAY_SANITIZE}'")
 endif()
