@@ -2,7 +2,8 @@
 # The two commands of the README:
 #   ./run.sh serve   install what is missing, build, and start the main job
 #   ./run.sh test    install what is missing, build (warnings are errors), run every test tier,
-#                    then the unit tier again under ASan + UBSan, and check formatting
+#                    then the unit tier and the daemon test again under ASan + UBSan, the daemon
+#                    test under TSan, each fuzz target for 45 s, and check formatting
 # Works on a fresh Debian 12 as root (or with sudo); re-running is fast once all is present.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -14,6 +15,7 @@ packages=(
     libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
     python3 python3-jsonschema
     clang-format-14
+    clang-14 libclang-rt-14-dev
 )
 
 log() { printf '==> %s\n' "$*" >&2; }
@@ -88,6 +90,29 @@ test)
     # against the sanitizer build is where a use-after-free or a leak there would show.
     log "the daemon's integration test under the sanitizers"
     ctest --test-dir build-asan --output-on-failure -R '^daemon$'
+    # The same test under ThreadSanitizer: halfwayd and the halfway tool it renders against.
+    # Every report goes to a file under tsan-logs as well, so that one from a daemon whose exit
+    # status the test does not look at still fails the run. tests/tsan.supp holds only races
+    # entirely inside libraries that are not instrumented (Mesa, LLVM, OpenImageIO, libgcc's
+    # unwinder registry), each with its reason.
+    log "the daemon's integration test under ThreadSanitizer"
+    cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHALFWAY_WERROR=ON \
+        -DHALFWAY_SANITIZE=thread >/dev/null
+    cmake --build build-tsan --parallel "$jobs" --target halfwayd halfway
+    rm -rf build-tsan/tsan-logs
+    mkdir -p build-tsan/tsan-logs
+    tsan_status=0
+    TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp log_path=$PWD/build-tsan/tsan-logs/report" \
+        ctest --test-dir build-tsan --output-on-failure -R '^daemon$' || tsan_status=$?
+    if compgen -G 'build-tsan/tsan-logs/report*' >/dev/null; then
+        cat build-tsan/tsan-logs/report* >&2
+        log "ThreadSanitizer reported the above"
+        tsan_status=1
+    fi
+    [ "$tsan_status" -eq 0 ] || exit "$tsan_status"
+    # libFuzzer on each target's committed corpus, for a bounded time (tests/fuzz/fuzz.sh).
+    log "fuzzing each target for 45 s"
+    tests/fuzz/fuzz.sh 45
     ;;
 *)
     echo "usage: $0 serve|test" >&2

@@ -3,4 +3,11 @@
 add_test(NAME daemon
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_daemon.py
                  $<TARGET_FILE:halfwayd> $<TARGET_FILE:halfway>)
-set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT 300)
+# ThreadSanitizer makes halfwayd and llvmpipe several times slower: that build's run gets more
+# time (HALFWAY_SANITIZE=thread, build-tsan); no check in it is loosened.
+if(halfway_sanitize STREQUAL "thread") # lower-cased in cmake/halfway_warnings.cmake
+    set(halfway_daemon_test_timeout 1200)
+else()
+    set(halfway_daemon_test_timeout 300)
+endif()
+set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout})
