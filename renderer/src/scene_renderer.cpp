@@ -687,10 +687,12 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
             fence before_last;
             fence last;
             for (GLsizei first = 0; first < mesh.index_count; first += batch_indices) {
-                stop.check();
                 if (before_last.sync != nullptr) {
                     glClientWaitSync(before_last.sync, GL_SYNC_FLUSH_COMMANDS_BIT, fence_wait_ns);
                 }
+                // After the wait, which can take a batch's time: a stop that came meanwhile
+                // is heard before more work is queued.
+                stop.check();
                 const GLsizei count = std::min(batch_indices, mesh.index_count - first);
                 // The "pointer" is a byte offset into the bound index buffer.
                 glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,

@@ -39,9 +39,9 @@ struct render_options {
     // empty or this is 0, are drawn in one call.
     std::uint32_t draw_batch_triangles = default_draw_batch_triangles;
 
-    // Of the standard benchmark scenes (bench/standard_scenes.hpp) only S3's 200k-triangle mesh
-    // is drawn in batches (4); docs/daemon.md has what that costs and the stop latency.
-    static constexpr std::uint32_t default_draw_batch_triangles = 65536;
+    // Of the standard benchmark scenes (bench/standard_scenes.hpp) S3 is drawn in 13 batches
+    // and S4 in 4; docs/daemon.md has the measured stop latency and cost.
+    static constexpr std::uint32_t default_draw_batch_triangles = 16384;
 };
 
 struct render_timings {
