@@ -13,6 +13,13 @@ worker_options worker_options_of(const server_config& config) {
     options.canary_interval = config.canary_interval;
     options.inject_context_loss_every = config.inject_context_loss_every;
     options.inject_canary_failures = config.inject_canary_failures;
+    options.inject_hang_every = config.inject_hang_every;
+    options.inject_alloc_fault_every = config.inject_alloc_fault_every;
+    options.inject_encode_fault_every = config.inject_encode_fault_every;
+    options.inject_complete_fault_every = config.inject_complete_fault_every;
+    options.render_timeout = config.render_timeout;
+    options.abort_on_hang = config.abort_on_hang;
+    options.draw_batch_triangles = config.draw_batch_triangles;
     options.geometry_cache_bytes = config.geometry_cache_bytes;
     return options;
 }

@@ -30,6 +30,8 @@ struct option {
     std::string description;
     std::string default_text;
     std::function<std::string(server::server_config&, std::string_view)> apply;
+    // A switch: --name alone means --name=true (it takes no following argument).
+    bool is_switch = false;
 };
 
 template <typename Number>
@@ -108,6 +110,7 @@ std::vector<option> make_options() {
         {"write-timeout-ms", &server::server_config::write_timeout},
         {"drain-timeout-ms", &server::server_config::drain_timeout},
         {"canary-interval-ms", &server::server_config::canary_interval},
+        {"render-timeout-ms", &server::server_config::render_timeout},
     };
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",
@@ -121,6 +124,25 @@ std::vector<option> make_options() {
                                return std::string();
                            }});
     }
+    options.push_back({"abort-on-hang",
+                       "a render past --render-timeout-ms ends the process with exit status 4 "
+                       "instead of replacing its worker (true or false)",
+                       "false",
+                       [](server::server_config& c, std::string_view v) {
+                           if (v != "true" && v != "false" && v != "1" && v != "0") {
+                               return "'" + std::string(v) + "' is not true, false, 1 or 0";
+                           }
+                           c.abort_on_hang = v == "true" || v == "1";
+                           return std::string();
+                       },
+                       true});
+    options.push_back({"draw-batch-triangles",
+                       "objects of more triangles are drawn in batches of this many, so that a "
+                       "render whose job ended stops within about two batches (0: no batches)",
+                       std::to_string(defaults.draw_batch_triangles),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.draw_batch_triangles, std::uint32_t{0});
+                       }});
     using budget = std::uint64_t server::server_config::*;
     const std::tuple<const char*, const char*, budget> budgets[] = {
         {"result-cache-bytes",
@@ -150,6 +172,18 @@ std::vector<option> make_options() {
         {"inject-canary-failures",
          "testing aid: the first N canaries after start-up fail (0: none)",
          &server::server_config::inject_canary_failures},
+        {"inject-hang-every",
+         "testing aid: every Nth job of a worker hangs for ever, deaf to cancellation (0: never)",
+         &server::server_config::inject_hang_every},
+        {"inject-alloc-fault-every",
+         "testing aid: every Nth job of a worker throws std::bad_alloc from its render (0: never)",
+         &server::server_config::inject_alloc_fault_every},
+        {"inject-encode-fault-every",
+         "testing aid: every Nth job of a worker throws from its encoder (0: never)",
+         &server::server_config::inject_encode_fault_every},
+        {"inject-complete-fault-every",
+         "testing aid: every Nth job of a worker throws from its completion (0: never)",
+         &server::server_config::inject_complete_fault_every},
     };
     for (const auto& [name, description, field] : faults) {
         options.push_back(
@@ -245,6 +279,8 @@ int main(int argc, char** argv) {
         std::string value;
         if (equals != std::string::npos) {
             value = arg.substr(equals + 1);
+        } else if (item->is_switch) {
+            value = "true";
         } else if (i + 1 < args.size()) {
             value = args[++i];
         } else {

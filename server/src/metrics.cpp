@@ -106,6 +106,21 @@ void metrics_registry::count_worker_restart() {
     ++worker_restarts_;
 }
 
+void metrics_registry::count_worker_hung() {
+    const std::lock_guard lock(mutex_);
+    ++worker_hangs_;
+}
+
+void metrics_registry::count_render_stopped() {
+    const std::lock_guard lock(mutex_);
+    ++renders_stopped_;
+}
+
+void metrics_registry::count_worker_fault(fault_stage stage) {
+    const std::lock_guard lock(mutex_);
+    ++worker_faults_.at(static_cast<std::size_t>(stage));
+}
+
 void metrics_registry::count_canary(bool passed) {
     const std::lock_guard lock(mutex_);
     ++(passed ? canaries_passed_ : canaries_failed_);
@@ -169,6 +184,22 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  "Render workers whose GL context was destroyed and created anew (context "
                  "lost, failed canary).");
     write_sample(out, "halfway_worker_restarts_total", "", std::to_string(worker_restarts_));
+    write_header(out, "halfway_worker_hangs_total", "counter",
+                 "Render workers whose render ran past --render-timeout-ms: each was marked not "
+                 "ready, its job failed, and a new thread with a new context took its place.");
+    write_sample(out, "halfway_worker_hangs_total", "", std::to_string(worker_hangs_));
+    write_header(out, "halfway_renders_stopped_total", "counter",
+                 "Renders stopped part-way because their job ended meanwhile (deadline, client "
+                 "gone, DELETE); the worker went on to the next job.");
+    write_sample(out, "halfway_renders_stopped_total", "", std::to_string(renders_stopped_));
+    write_header(out, "halfway_worker_faults_total", "counter",
+                 "Exceptions a worker caught while handling a job, by stage (render, encode, "
+                 "complete); each failed its job with render_failed and the worker went on.");
+    const std::array<const char*, 3> stages{"render", "encode", "complete"};
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+        write_sample(out, "halfway_worker_faults_total", std::string("stage=\"") + stages[i] + "\"",
+                     std::to_string(worker_faults_[i]));
+    }
     write_header(out, "halfway_canary_renders_total", "counter",
                  "Canary renders that check each worker's output, by result.");
     write_sample(out, "halfway_canary_renders_total", "result=\"pass\"",

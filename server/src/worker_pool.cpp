@@ -1,9 +1,15 @@
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/server/canary.hpp>
+#include <halfway/server/server.hpp>
 #include <halfway/server/worker_pool.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <exception>
+#include <iostream>
+#include <new>
+#include <stdexcept>
 
 namespace halfway::server {
 
@@ -15,24 +21,71 @@ double milliseconds_since(clock::time_point start) {
     return std::chrono::duration<double, std::milli>(clock::now() - start).count();
 }
 
-job_outcome deadline_outcome(const render_job& job, double queue_ms, bool rendered) {
+job_outcome deadline_outcome(const render_job& job, double queue_ms, std::string_view what) {
     job_outcome outcome;
     outcome.queue_ms = queue_ms;
     outcome.error = protocol::error_code::deadline_exceeded;
     const auto budget = std::chrono::duration_cast<std::chrono::milliseconds>(
         job.ticket->deadline() - job.enqueued);
-    outcome.detail = std::string(rendered ? "the render ended" : "the job waited in the queue") +
-                     " past its deadline of " + std::to_string(budget.count()) + " ms";
+    outcome.detail =
+        std::string(what) + " past its deadline of " + std::to_string(budget.count()) + " ms";
     return outcome;
+}
+
+job_outcome failed_outcome(double queue_ms, std::string detail) {
+    job_outcome outcome;
+    outcome.queue_ms = queue_ms;
+    outcome.error = protocol::error_code::render_failed;
+    outcome.detail = std::move(detail);
+    return outcome;
+}
+
+// What an exception in flight says about itself, for a job's detail.
+std::string current_exception_text() {
+    try {
+        throw;
+    } catch (const std::exception& error) {
+        return error.what();
+    } catch (...) {
+        return "an exception of unknown type";
+    }
+}
+
+// Whether this worker's `jobs_run`th job is one that a testing aid picks.
+bool every(std::uint32_t n, std::uint64_t jobs_run) {
+    return n != 0 && jobs_run % n == 0;
 }
 
 } // namespace
 
+// What one worker thread shares with the pool and the watchdog. The thread holds it by
+// shared_ptr, so a thread the watchdog abandoned still has it after the pool put a new one in
+// its place (or was itself destroyed).
+struct worker_pool::worker_slot {
+    // idle -> running when a job is taken; running -> finishing when its render is over (the
+    // worker) or running -> abandoned (the watchdog): a compare-and-swap, so exactly one of
+    // the two decides, and an abandoned thread knows it is.
+    enum class state : std::uint8_t { idle, running, finishing, abandoned };
+    std::atomic<state> phase{state::idle};
+    std::atomic<clock::rep> job_started{0}; // clock::time_point::time_since_epoch of the job
+    // Written by the thread, read by /readyz and /metrics on the I/O thread.
+    std::atomic<bool> ready{false};
+    std::atomic<std::uint64_t> geometry_bytes{0};
+
+    std::mutex job_mutex; // guards job
+    // The running job, for the watchdog to fail if the render hangs.
+    std::shared_ptr<render_job> job;
+
+    // The worker's side of the running -> finishing decision; false: abandoned.
+    bool finish_running() {
+        auto expected = state::running;
+        return phase.compare_exchange_strong(expected, state::finishing);
+    }
+};
+
 worker_pool::worker_pool(job_queue& queue, unsigned count, worker_options options,
                          metrics_registry& metrics)
     : queue_(queue), count_(count), options_(std::move(options)), metrics_(metrics),
-      ready_(std::make_unique<std::atomic<bool>[]>(count)),
-      geometry_bytes_(std::make_unique<std::atomic<std::uint64_t>[]>(count)),
       canary_failures_to_inject_(options_.inject_canary_failures) {}
 
 worker_pool::~worker_pool() {
@@ -40,16 +93,35 @@ worker_pool::~worker_pool() {
 }
 
 unsigned worker_pool::start() {
-    threads_.reserve(count_);
-    for (unsigned i = 0; i < count_; ++i) {
-        threads_.emplace_back([this, i] { run(i); });
+    {
+        const std::lock_guard lock(mutex_);
+        slots_.reserve(count_);
+        threads_.reserve(count_);
+        for (unsigned i = 0; i < count_; ++i) {
+            slots_.push_back(std::make_shared<worker_slot>());
+            threads_.emplace_back([this, i, slot = slots_.back()] { run(i, slot, true); });
+            ++live_threads_;
+        }
     }
     std::unique_lock lock(mutex_);
     started_changed_.wait(lock, [this] { return started_ == count_; });
+    watchdog_ = std::thread([this] { watch(); });
     return count_ - static_cast<unsigned>(start_errors_.size());
 }
 
 void worker_pool::join() {
+    {
+        // The watchdog runs until the workers have ended: a worker that hangs while the pool
+        // drains is still replaced, and its replacement finds the queue closed and ends.
+        std::unique_lock lock(mutex_);
+        threads_changed_.wait(lock, [this] { return live_threads_ == 0; });
+        stopping_ = true;
+    }
+    threads_changed_.notify_all();
+    if (watchdog_.joinable()) {
+        watchdog_.join();
+    }
+    const std::lock_guard lock(mutex_);
     for (auto& thread : threads_) {
         if (thread.joinable()) {
             thread.join();
@@ -58,17 +130,16 @@ void worker_pool::join() {
 }
 
 unsigned worker_pool::ready_count() const {
-    unsigned ready = 0;
-    for (unsigned i = 0; i < count_; ++i) {
-        ready += ready_[i].load() ? 1u : 0u;
-    }
-    return ready;
+    const std::lock_guard lock(mutex_);
+    return static_cast<unsigned>(std::count_if(
+        slots_.begin(), slots_.end(), [](const auto& slot) { return slot->ready.load(); }));
 }
 
 std::uint64_t worker_pool::geometry_cache_bytes() const {
+    const std::lock_guard lock(mutex_);
     std::uint64_t bytes = 0;
-    for (unsigned i = 0; i < count_; ++i) {
-        bytes += geometry_bytes_[i].load();
+    for (const auto& slot : slots_) {
+        bytes += slot->geometry_bytes.load();
     }
     return bytes;
 }
@@ -88,8 +159,8 @@ std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
     try {
         auto rendered = scene_renderer.render(canary_scene());
         why = rendered.picture ? check_canary(*rendered.picture) : "render: " + rendered.error;
-    } catch (const std::exception& error) {
-        why = error.what();
+    } catch (...) {
+        why = current_exception_text();
     }
     // Only canaries after start-up are failed on purpose, so that a daemon under test still
     // starts (a worker failing its first canary is a start error).
@@ -111,21 +182,108 @@ std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
     return why;
 }
 
+void worker_pool::deliver(render_job& job, job_outcome outcome, bool inject_fault) {
+    const double queue_ms = outcome.queue_ms;
+    metrics_.count_finished(outcome);
+    try {
+        if (inject_fault) {
+            throw std::runtime_error("the completion failed on purpose "
+                                     "(--inject-complete-fault-every)");
+        }
+        job.complete(std::move(outcome));
+        return;
+    } catch (...) {
+        metrics_.count_worker_fault(metrics_registry::fault_stage::complete);
+        // The ticket is decided, so nobody else will answer: the job still needs one.
+        try {
+            job.complete(
+                failed_outcome(queue_ms, "completing the job: " + current_exception_text()));
+        } catch (...) {
+            std::cerr << "halfwayd: a job's completion failed twice; its client gets no answer "
+                         "before its deadline\n";
+        }
+    }
+}
+
+void worker_pool::give_up_on(unsigned index, const std::shared_ptr<worker_slot>& slot,
+                             double ran_ms) {
+    const std::string what =
+        "worker " + std::to_string(index) + ": a render has run " +
+        std::to_string(static_cast<long long>(ran_ms)) +
+        " ms, past --render-timeout-ms=" + std::to_string(options_.render_timeout.count());
+    if (options_.abort_on_hang) {
+        std::cerr << "halfwayd: " << what << ": exiting (--abort-on-hang)\n" << std::flush;
+        std::_Exit(exit_render_hung);
+    }
+    std::cerr << "halfwayd: " << what << ": worker marked not ready and replaced\n" << std::flush;
+    slot->ready.store(false);
+    slot->geometry_bytes.store(0);
+    --busy_;
+    metrics_.count_worker_hung();
+    std::shared_ptr<render_job> job;
+    {
+        const std::lock_guard lock(slot->job_mutex);
+        job = slot->job;
+    }
+    if (job && job->ticket->try_finish(job_phase::failed)) {
+        deliver(*job,
+                failed_outcome(milliseconds_since(job->enqueued) - ran_ms,
+                               "the render ran past the render timeout of " +
+                                   std::to_string(options_.render_timeout.count()) +
+                                   " ms; its worker was replaced"),
+                false);
+    }
+    const std::lock_guard lock(mutex_);
+    threads_[index].detach();
+    auto replacement = std::make_shared<worker_slot>();
+    slots_[index] = replacement;
+    threads_[index] = std::thread([this, index, replacement] { run(index, replacement, false); });
+    // The abandoned thread no longer counts; its replacement does.
+}
+
+void worker_pool::watch() {
+    const auto period = std::clamp(options_.render_timeout / 8, std::chrono::milliseconds(1),
+                                   std::chrono::milliseconds(100));
+    std::unique_lock lock(mutex_);
+    while (!threads_changed_.wait_for(lock, period, [this] { return stopping_; })) {
+        const auto now = clock::now();
+        for (unsigned i = 0; i < slots_.size(); ++i) {
+            const auto slot = slots_[i];
+            if (slot->phase.load() != worker_slot::state::running) {
+                continue;
+            }
+            const clock::time_point started{clock::duration{slot->job_started.load()}};
+            const auto ran = now - started;
+            if (ran <= options_.render_timeout) {
+                continue;
+            }
+            auto expected = worker_slot::state::running;
+            if (!slot->phase.compare_exchange_strong(expected, worker_slot::state::abandoned)) {
+                continue; // it finished just now
+            }
+            lock.unlock();
+            give_up_on(i, slot, std::chrono::duration<double, std::milli>(ran).count());
+            lock.lock();
+        }
+    }
+}
+
 // The body of one worker thread. The renderer lives in this frame: created, used and destroyed
-// on this thread only.
-void worker_pool::run(unsigned index) {
+// on this thread only. Once the watchdog has abandoned this thread (slot->phase), it touches
+// nothing outside this frame and `slot`: the pool may be gone.
+void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool initial) {
     std::optional<renderer::scene_renderer> scene_renderer;
     // Destroys the renderer this thread has (and its context) and makes a new one, proven by
     // the canary; returns why not, and leaves no renderer then.
     const auto make_renderer = [&]() -> std::string {
-        ready_[index].store(false);
+        slot->ready.store(false);
         scene_renderer.reset();
         try {
             scene_renderer.emplace(renderer::gl_context::create(options_.context),
                                    options_.geometry_cache_bytes);
-        } catch (const std::exception& error) {
+        } catch (...) {
             scene_renderer.reset();
-            return error.what();
+            return current_exception_text();
         }
         {
             const std::lock_guard lock(mutex_);
@@ -137,7 +295,7 @@ void worker_pool::run(unsigned index) {
             scene_renderer.reset();
             return "canary: " + why;
         }
-        ready_[index].store(true);
+        slot->ready.store(true);
         return {};
     };
     const auto replace_renderer = [&]() -> std::string {
@@ -147,13 +305,20 @@ void worker_pool::run(unsigned index) {
 
     {
         const std::string error = make_renderer();
-        const std::lock_guard lock(mutex_);
-        if (!error.empty()) {
-            start_errors_.push_back("worker " + std::to_string(index) + ": " + error);
+        if (initial) {
+            {
+                const std::lock_guard lock(mutex_);
+                if (!error.empty()) {
+                    start_errors_.push_back("worker " + std::to_string(index) + ": " + error);
+                }
+                ++started_;
+            }
+            started_changed_.notify_all();
+        } else if (!error.empty()) {
+            std::cerr << "halfwayd: worker " << index
+                      << ": its replacement has no context yet: " << error << "\n";
         }
-        ++started_;
     }
-    started_changed_.notify_all();
 
     auto next_canary = clock::now() + options_.canary_interval;
     std::uint64_t jobs_run = 0;
@@ -173,107 +338,223 @@ void worker_pool::run(unsigned index) {
         if (!next.job) {
             continue;
         }
-        render_job& job = *next.job;
-        const double queue_ms = milliseconds_since(job.enqueued);
-        if (clock::now() >= job.ticket->deadline()) {
-            if (job.ticket->try_finish(job_phase::deadline_exceeded)) {
-                metrics_.observe_queue_wait(queue_ms);
-                auto outcome = deadline_outcome(job, queue_ms, false);
-                metrics_.count_finished(outcome);
-                job.complete(std::move(outcome));
-            }
-            continue;
-        }
-        if (!job.ticket->try_start()) {
-            continue; // ended while it waited: whoever ended it has answered
-        }
-        metrics_.observe_queue_wait(queue_ms);
-        ++busy_;
-        job_outcome outcome;
-        outcome.queue_ms = queue_ms;
-        if (!scene_renderer || !scene_renderer->usable()) {
-            (void)replace_renderer();
-        }
-        if (!scene_renderer) {
-            outcome.error = protocol::error_code::render_failed;
-            outcome.detail = "no working OpenGL context on this worker";
-        } else {
-            std::optional<renderer::image> picture;
-            try {
-                // The renderer looks up one program per render that has objects, compiling it
-                // on a miss, so a grown cache means a miss (for /metrics; the cache is this
-                // thread's own, so no other thread can change the count meanwhile).
-                // "auto" slices and stacks become the values the predictor chose, reported
-                // with the answer (the Halfway-Tessellation header, the job's status).
-                outcome.tessellation =
-                    renderer::describe(renderer::resolve_auto_tessellation(job.scene));
-                const std::size_t programs_before = scene_renderer->cached_program_count();
-                auto rendered = scene_renderer->render(
-                    job.scene, {.float_samples = renderer::wants_float_samples(job.format)});
-                outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
-                outcome.geometry_cache_hits = rendered.geometry_hits;
-                outcome.geometry_cache_misses = rendered.geometry_misses;
-                const bool compiled = scene_renderer->cached_program_count() > programs_before;
-                if (!job.scene.objects.empty() && (compiled || rendered.picture)) {
-                    outcome.program_cache_hit = !compiled;
+        std::shared_ptr<render_job> job;
+        bool busy = false;
+        try {
+            // Shared with the slot, so that the watchdog can fail it if the render hangs.
+            job = std::make_shared<render_job>(std::move(*next.job));
+            const double queue_ms = milliseconds_since(job->enqueued);
+            if (clock::now() >= job->ticket->deadline()) {
+                if (job->ticket->try_finish(job_phase::deadline_exceeded)) {
+                    metrics_.observe_queue_wait(queue_ms);
+                    deliver(*job, deadline_outcome(*job, queue_ms, "the job waited in the queue"),
+                            false);
                 }
-                if (rendered.picture) {
-                    picture = std::move(rendered.picture);
-                } else {
-                    outcome.error = protocol::error_code::render_failed;
-                    outcome.detail = rendered.error;
-                }
-            } catch (const std::exception& error) {
-                // render() reports failures as values; this is bad_alloc and the like. The
-                // renderer's state is unknown, so it is replaced.
-                outcome.error = protocol::error_code::render_failed;
-                outcome.detail = error.what();
-                scene_renderer.reset();
+                continue;
             }
+            if (!job->ticket->try_start()) {
+                continue; // ended while it waited: whoever ended it has answered
+            }
+            metrics_.observe_queue_wait(queue_ms);
             ++jobs_run;
-            if (options_.inject_context_loss_every != 0 &&
-                jobs_run % options_.inject_context_loss_every == 0) {
-                picture.reset();
-                outcome.error = protocol::error_code::render_failed;
-                outcome.detail = "the OpenGL context was lost (--inject-context-loss-every)";
-                scene_renderer.reset();
+            ++busy_;
+            busy = true;
+            {
+                const std::lock_guard lock(slot->job_mutex);
+                slot->job = job;
             }
-            // Replace a renderer that the job left unusable now, not when the next job comes,
-            // so /readyz tells the truth meanwhile.
-            if (!scene_renderer || !scene_renderer->usable()) {
-                (void)replace_renderer();
-            }
-            if (picture) {
-                // CPU only: the pixels are in host memory, the context is not involved.
-                const auto encode_start = clock::now();
-                auto encoded = renderer::encode(*picture, job.format, job.scene.output.compression);
-                outcome.encode_ms = milliseconds_since(encode_start);
-                if (encoded.error.empty()) {
-                    outcome.bytes = std::move(encoded.bytes);
-                } else {
-                    outcome.error = protocol::error_code::render_failed;
-                    outcome.detail = encoded.error;
+            slot->job_started.store(clock::now().time_since_epoch().count());
+            slot->phase.store(worker_slot::state::running);
+
+            // The watched part: from here to finish_running() the watchdog may give up on this
+            // thread. Nothing in it may throw past it or touch the pool.
+            job_outcome outcome;
+            outcome.queue_ms = queue_ms;
+            std::optional<renderer::image> picture;
+            bool stopped = false;
+            bool render_fault = false;
+            if (every(options_.inject_hang_every, jobs_run)) {
+                // A render that never comes back and hears nothing: only the watchdog ends it.
+                while (true) {
+                    std::this_thread::sleep_for(std::chrono::seconds(1));
                 }
             }
+            try {
+                if (!scene_renderer || !scene_renderer->usable()) {
+                    (void)replace_renderer();
+                }
+                if (!scene_renderer) {
+                    outcome.error = protocol::error_code::render_failed;
+                    outcome.detail = "no working OpenGL context on this worker";
+                } else {
+                    // The renderer looks up one program per render that has objects, compiling it
+                    // on a miss, so a grown cache means a miss (for /metrics; the cache is this
+                    // thread's own, so no other thread can change the count meanwhile).
+                    // "auto" slices and stacks become the values the predictor chose, reported
+                    // with the answer (the Halfway-Tessellation header, the job's status).
+                    outcome.tessellation =
+                        renderer::describe(renderer::resolve_auto_tessellation(job->scene));
+                    const std::size_t programs_before = scene_renderer->cached_program_count();
+                    // Stop as soon as the job is no longer this worker's to answer: someone else
+                    // ended its ticket (its client went away, a deadline timer, a DELETE) or its
+                    // deadline passed.
+                    const job_ticket& ticket = *job->ticket;
+                    const auto deadline = ticket.deadline();
+                    renderer::render_options render_options{
+                        .float_samples = renderer::wants_float_samples(job->format),
+                        .should_stop =
+                            [&ticket, deadline] {
+                                return ticket.phase() != job_phase::running ||
+                                       clock::now() >= deadline;
+                            },
+                        .draw_batch_triangles = options_.draw_batch_triangles,
+                    };
+                    auto rendered = scene_renderer->render(job->scene, render_options);
+                    if (every(options_.inject_alloc_fault_every, jobs_run)) {
+                        throw std::bad_alloc();
+                    }
+                    outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
+                    outcome.geometry_cache_hits = rendered.geometry_hits;
+                    outcome.geometry_cache_misses = rendered.geometry_misses;
+                    const bool compiled = scene_renderer->cached_program_count() > programs_before;
+                    if (!job->scene.objects.empty() && (compiled || rendered.picture)) {
+                        outcome.program_cache_hit = !compiled;
+                    }
+                    if (rendered.picture) {
+                        picture = std::move(rendered.picture);
+                    } else if (rendered.stopped) {
+                        stopped = true;
+                    } else {
+                        outcome.error = protocol::error_code::render_failed;
+                        outcome.detail = rendered.error;
+                    }
+                }
+            } catch (...) {
+                // render() reports failures as values; this is bad_alloc and the like. The
+                // renderer's state is unknown, so it is replaced (below, outside the watch).
+                render_fault = true;
+                stopped = false;
+                picture.reset();
+                scene_renderer.reset();
+                try {
+                    outcome = failed_outcome(queue_ms, "rendering: " + current_exception_text());
+                } catch (...) {
+                    outcome.error = protocol::error_code::render_failed;
+                }
+            }
+            if (!slot->finish_running()) {
+                // The watchdog gave up on this render and answered its job; a new thread has this
+                // worker's place. End without touching the pool, which may be gone.
+                return;
+            }
+            {
+                const std::lock_guard lock(slot->job_mutex);
+                slot->job.reset();
+            }
+
+            try {
+                if (every(options_.inject_context_loss_every, jobs_run)) {
+                    picture.reset();
+                    outcome.error = protocol::error_code::render_failed;
+                    outcome.detail = "the OpenGL context was lost (--inject-context-loss-every)";
+                    scene_renderer.reset();
+                }
+                if (stopped) {
+                    metrics_.count_render_stopped();
+                }
+                // Replace a renderer that the job left unusable now, not when the next job comes,
+                // so /readyz tells the truth meanwhile.
+                if (!scene_renderer || !scene_renderer->usable()) {
+                    (void)replace_renderer();
+                }
+                if (picture) {
+                    // CPU only: the pixels are in host memory, the context is not involved.
+                    try {
+                        const auto encode_start = clock::now();
+                        if (every(options_.inject_encode_fault_every, jobs_run)) {
+                            throw std::runtime_error("the encoder failed on purpose "
+                                                     "(--inject-encode-fault-every)");
+                        }
+                        auto encoded =
+                            renderer::encode(*picture, job->format, job->scene.output.compression);
+                        outcome.encode_ms = milliseconds_since(encode_start);
+                        if (encoded.error.empty()) {
+                            outcome.bytes = std::move(encoded.bytes);
+                        } else {
+                            outcome.error = protocol::error_code::render_failed;
+                            outcome.detail = encoded.error;
+                        }
+                    } catch (...) {
+                        metrics_.count_worker_fault(metrics_registry::fault_stage::encode);
+                        outcome = failed_outcome(queue_ms, "encoding: " + current_exception_text());
+                    }
+                }
+            } catch (...) {
+                // Replacing the renderer threw (it catches its own errors, so this is bad_alloc
+                // and the like): fail the job rather than the thread.
+                outcome = failed_outcome(queue_ms, "after rendering: " + current_exception_text());
+                scene_renderer.reset();
+            }
+            if (render_fault) {
+                metrics_.count_worker_fault(metrics_registry::fault_stage::render);
+            }
+            slot->geometry_bytes.store(scene_renderer ? scene_renderer->geometry_cache_bytes() : 0);
+            slot->phase.store(worker_slot::state::idle);
+            --busy_;
+            busy = false;
+            const bool late = clock::now() > job->ticket->deadline();
+            if (stopped) {
+                // Stopped at its deadline with the ticket still ours: this worker answers 504.
+                // Stopped because someone else ended the ticket: try_finish fails, nothing to do.
+                if (job->ticket->try_finish(job_phase::deadline_exceeded)) {
+                    deliver(*job, deadline_outcome(*job, queue_ms, "the render was stopped"),
+                            false);
+                }
+                continue;
+            }
+            if (late) {
+                outcome = deadline_outcome(*job, queue_ms, "the render ended");
+            }
+            const job_phase final_phase = !outcome.error ? job_phase::done
+                                          : late         ? job_phase::deadline_exceeded
+                                                         : job_phase::failed;
+            if (job->ticket->try_finish(final_phase)) {
+                deliver(*job, std::move(outcome),
+                        every(options_.inject_complete_fault_every, jobs_run));
+            }
+            // else: cancelled or timed out meanwhile; the result is discarded.
+        } catch (...) {
+            // Only outside the watched part, which catches everything itself: an allocation
+            // failed while an answer was being made. The job fails, the thread goes on.
+            if (slot->phase.load() == worker_slot::state::finishing) {
+                slot->phase.store(worker_slot::state::idle);
+            }
+            if (busy) {
+                --busy_;
+            }
+            try {
+                {
+                    const std::lock_guard lock(slot->job_mutex);
+                    slot->job.reset();
+                }
+                if (job && job->ticket->try_finish(job_phase::failed)) {
+                    deliver(*job,
+                            failed_outcome(0, "handling the job: " + current_exception_text()),
+                            false);
+                }
+            } catch (...) {
+                std::cerr << "halfwayd: worker " << index << ": a job failed twice over\n";
+            }
         }
-        geometry_bytes_[index].store(scene_renderer ? scene_renderer->geometry_cache_bytes() : 0);
-        --busy_;
-        const bool late = clock::now() > job.ticket->deadline();
-        if (late) {
-            outcome = deadline_outcome(job, queue_ms, true);
-        }
-        const job_phase final_phase = !outcome.error ? job_phase::done
-                                      : late         ? job_phase::deadline_exceeded
-                                                     : job_phase::failed;
-        if (job.ticket->try_finish(final_phase)) {
-            metrics_.count_finished(outcome);
-            job.complete(std::move(outcome));
-        }
-        // else: cancelled or timed out meanwhile; the result is discarded.
     }
     scene_renderer.reset();
-    geometry_bytes_[index].store(0);
-    ready_[index].store(false);
+    slot->geometry_bytes.store(0);
+    slot->ready.store(false);
+    {
+        const std::lock_guard lock(mutex_);
+        --live_threads_;
+    }
+    threads_changed_.notify_all();
 }
 
 } // namespace halfway::server

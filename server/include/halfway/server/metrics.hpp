@@ -39,6 +39,8 @@ struct metrics_gauges {
 class metrics_registry {
 public:
     enum class cancel_reason { disconnect, deleted };
+    // Where in a worker's handling of a job an exception was caught (worker_pool.hpp).
+    enum class fault_stage { render, encode, complete };
 
     // Bucket upper bounds in milliseconds, shared by the four histograms: from sub-ms answers
     // (/healthz, cached 304s) to multi-second renders of large MSAA scenes.
@@ -63,6 +65,12 @@ public:
     void count_cancelled(cancel_reason reason);
     // A worker's renderer destroyed and created anew (a lost context, a failed canary).
     void count_worker_restart();
+    // A worker thread the watchdog gave up on (a render past --render-timeout-ms) and replaced.
+    void count_worker_hung();
+    // A render stopped part-way because its job ended meanwhile (deadline, client gone).
+    void count_render_stopped();
+    // An exception a worker caught while handling a job; the job failed with render_failed.
+    void count_worker_fault(fault_stage stage);
     // One canary render (app_state.hpp): it matched the expected pixels or not.
     void count_canary(bool passed);
     // A /v1/render looked up in the result cache (result_cache.hpp).
@@ -94,6 +102,9 @@ private:
     std::uint64_t jobs_cancelled_deleted_ = 0;
     std::uint64_t jobs_deadline_exceeded_ = 0;
     std::uint64_t worker_restarts_ = 0;
+    std::uint64_t worker_hangs_ = 0;
+    std::uint64_t renders_stopped_ = 0;
+    std::array<std::uint64_t, 3> worker_faults_{}; // by fault_stage
     std::uint64_t canaries_passed_ = 0;
     std::uint64_t canaries_failed_ = 0;
     std::uint64_t program_cache_hits_ = 0;

@@ -42,9 +42,13 @@ struct render_job {
     // Shared with whoever waits for the job (a session, the job store): how it ends is decided
     // there (job_ticket.hpp). Never null.
     std::shared_ptr<job_ticket> ticket;
-    // Called at most once, on the worker thread, and only when the worker decided the job's
-    // end (done, failed, or deadline_exceeded found by the worker). It must not block and must
-    // not touch a session directly: it posts the outcome onto the session's strand.
+    // Called once, on the worker thread (or the watchdog's, for a hung render), and only when
+    // the worker pool decided the job's end (done, failed, or deadline_exceeded found by the
+    // worker). It must not block and must not touch a session directly: it posts the outcome
+    // onto the session's strand. If it throws, it is called once more with a render_failed
+    // outcome, so that the job still gets an answer: a second call after a throw must be
+    // harmless (the session ignores an outcome for a request it answered, the job store one
+    // for a job that ended).
     std::function<void(job_outcome)> complete;
 };
 

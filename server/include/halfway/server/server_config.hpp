@@ -1,6 +1,7 @@
 #pragma once
 
 #include <halfway/protocol/limits.hpp>
+#include <halfway/renderer/scene_renderer.hpp>
 
 #include <chrono>
 #include <cstdint>
@@ -23,13 +24,23 @@ struct server_config {
     std::chrono::milliseconds write_timeout{30'000};   // writing one response
     std::chrono::milliseconds drain_timeout{30'000};   // SIGTERM: queued and running jobs
     std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
+    std::chrono::milliseconds render_timeout{60'000};  // a render past it is hung (watchdog)
+    bool abort_on_hang = false; // a hung render ends the process (exit_render_hung)
+    // Objects of more triangles are drawn in batches of this many, so that a render whose job
+    // ended stops within about two of them; 0: never in batches.
+    std::uint32_t draw_batch_triangles = renderer::render_options::default_draw_batch_triangles;
     std::uint64_t result_cache_bytes = 64ull << 20;    // /v1/render results by ETag; 0: none
     std::uint64_t mesh_cache_bytes = 256ull << 20;     // parsed explicit meshes by text; 0: none
     std::uint64_t geometry_cache_bytes = 128ull << 20; // uploaded geometry, per worker; 0: none
 
-    // Testing aids for the worker replacement and readiness paths (worker_options); 0 = off.
+    // Testing aids for the worker replacement, readiness, watchdog and fault paths
+    // (worker_options); 0 = off.
     std::uint32_t inject_context_loss_every = 0;
     std::uint32_t inject_canary_failures = 0;
+    std::uint32_t inject_hang_every = 0;
+    std::uint32_t inject_alloc_fault_every = 0;
+    std::uint32_t inject_encode_fault_every = 0;
+    std::uint32_t inject_complete_fault_every = 0;
 
     // --static: the web front-end's folder, canonical (every symlink resolved); empty: none,
     // and "/" is 404.
