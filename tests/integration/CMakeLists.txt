@@ -11,3 +11,11 @@ else()
     set(halfway_daemon_test_timeout 300)
 endif()
 set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout})
+
+# The render workers: a started render stopped within 100 ms of its client going away or its
+# deadline, the watchdog replacing a hung worker (and --abort-on-hang), injected faults failing
+# only their own job.
+add_test(NAME workers
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_workers.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(workers PROPERTIES LABELS integration TIMEOUT 300)
