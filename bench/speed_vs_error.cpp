@@ -214,7 +214,6 @@ protocol::scene with_fixed_tessellation(protocol::scene scene, std::uint32_t sli
                           std::is_same_v<shape_type, protocol::torus>) {
                 shape.slices = slices;
                 shape.stacks = slices / 2;
-                shape.automatic = {};
             }
         },
         scene.objects.front().shape);

@@ -90,17 +90,22 @@ struct mesh_to_json {
 
     // "auto" stays "auto" (with its max_error): what is resolved from it belongs to the
     // renderer, whose version is in every ETag.
-    static void tessellation(json& out, std::uint32_t slices, std::uint32_t stacks,
-                             const auto_tessellation& automatic) {
-        out["slices"] = automatic.slices ? json("auto") : json(slices);
-        out["stacks"] = automatic.stacks ? json("auto") : json(stacks);
-        if (automatic.any()) {
-            out["max_error"] = number(automatic.max_error);
+    // The max_tessellation an "auto" was parsed under is left out: it is the limits', not the
+    // scene's.
+    static json count(const tessellation_count& c) {
+        return c.is_automatic() ? json("auto") : json(*c.fixed());
+    }
+    template <typename Primitive>
+    static void tessellation(json& out, const Primitive& shape) {
+        out["slices"] = count(shape.slices);
+        out["stacks"] = count(shape.stacks);
+        if (const automatic_tessellation* automatic = automatic_of(shape)) {
+            out["max_error"] = number(automatic->max_error);
         }
     }
     json operator()(const sphere& s) const {
         json out{{"radius", number(s.radius)}};
-        tessellation(out, s.slices, s.stacks, s.automatic);
+        tessellation(out, s);
         return {{"sphere", out}};
     }
     json operator()(const box& b) const { return {{"box", {{"size", numbers(b.size)}}}}; }
@@ -127,7 +132,7 @@ struct mesh_to_json {
     json operator()(const torus& t) const {
         json out{{"major_radius", number(t.major_radius)},
                  {"minor_radius", number(t.minor_radius)}};
-        tessellation(out, t.slices, t.stacks, t.automatic);
+        tessellation(out, t);
         return {{"torus", out}};
     }
     json operator()(const explicit_mesh& m) const {

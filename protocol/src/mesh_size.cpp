@@ -1,6 +1,10 @@
+#include <halfway/protocol/limits.hpp>
 #include <halfway/protocol/mesh_size.hpp>
 
 namespace halfway::protocol {
+
+static_assert(automatic_tessellation{}.max_tessellation == limits{}.max_tessellation,
+              "an \"auto\" built in code defaults to the default limit");
 
 namespace {
 
@@ -35,6 +39,10 @@ checked n(std::uint64_t v) {
     return {v};
 }
 
+checked cells(grid_size g) {
+    return n(g.slices) * n(g.stacks);
+}
+
 std::optional<mesh_size> make(checked vertices, checked triangles) {
     if (!vertices.value || !triangles.value) {
         return std::nullopt;
@@ -48,8 +56,37 @@ checked grid_vertices(std::uint64_t slices, std::uint64_t stacks) {
     return (n(stacks) + n(1)) * (n(slices) + n(1));
 }
 
+template <typename Primitive>
+grid_size worst_case(const Primitive& shape) {
+    const automatic_tessellation* automatic = automatic_of(shape);
+    if (automatic == nullptr) {
+        return {*shape.slices.fixed(), *shape.stacks.fixed()};
+    }
+    const bool auto_slices = shape.slices.is_automatic();
+    const bool auto_stacks = shape.stacks.is_automatic();
+    std::uint32_t slices = shape.slices.fixed().value_or(auto_slices_bound);
+    std::uint32_t stacks = shape.stacks.fixed().value_or(auto_stacks_bound);
+    const std::uint64_t most = automatic->max_tessellation;
+    const auto halves = [](bool is_auto, std::uint32_t count, std::uint32_t minimum) {
+        return is_auto && count / 2 >= minimum;
+    };
+    while (std::uint64_t{slices} * stacks > most &&
+           (halves(auto_slices, slices, Primitive::min_slices) ||
+            halves(auto_stacks, stacks, Primitive::min_stacks))) {
+        if (halves(auto_slices, slices, Primitive::min_slices)) {
+            slices /= 2;
+        }
+        if (halves(auto_stacks, stacks, Primitive::min_stacks) &&
+            std::uint64_t{slices} * stacks > most) {
+            stacks /= 2;
+        }
+    }
+    return {slices, stacks};
+}
+
 std::optional<mesh_size> size_of(const sphere& s) {
-    return make(grid_vertices(s.slices, s.stacks), n(2) * n(s.slices) * (n(s.stacks) - n(1)));
+    const grid_size g = worst_case(s);
+    return make(grid_vertices(g.slices, g.stacks), n(2) * n(g.slices) * (n(g.stacks) - n(1)));
 }
 
 std::optional<mesh_size> size_of(const box&) {
@@ -80,7 +117,8 @@ std::optional<mesh_size> size_of(const cone& c) {
 }
 
 std::optional<mesh_size> size_of(const torus& t) {
-    return make(grid_vertices(t.slices, t.stacks), n(2) * n(t.slices) * n(t.stacks));
+    const grid_size g = worst_case(t);
+    return make(grid_vertices(g.slices, g.stacks), n(2) * n(g.slices) * n(g.stacks));
 }
 
 std::optional<mesh_size> size_of(const explicit_mesh& m) {
@@ -96,16 +134,24 @@ std::optional<mesh_size> size_of(const explicit_mesh& m) {
 
 } // namespace
 
+grid_size most_auto_may_choose(const sphere& shape) {
+    return worst_case(shape);
+}
+
+grid_size most_auto_may_choose(const torus& shape) {
+    return worst_case(shape);
+}
+
 std::optional<mesh_size> drawn_size(const mesh& shape) {
     return std::visit([](const auto& s) { return size_of(s); }, shape);
 }
 
 std::optional<std::uint64_t> tessellation(const mesh& shape) {
     struct visitor {
-        checked operator()(const sphere& s) const { return n(s.slices) * n(s.stacks); }
+        checked operator()(const sphere& s) const { return cells(worst_case(s)); }
         checked operator()(const cylinder& c) const { return n(c.slices) * n(c.stacks); }
         checked operator()(const cone& c) const { return n(c.slices) * n(c.stacks); }
-        checked operator()(const torus& t) const { return n(t.slices) * n(t.stacks); }
+        checked operator()(const torus& t) const { return cells(worst_case(t)); }
         checked operator()(const plane& p) const { return n(p.divisions_x) * n(p.divisions_z); }
         checked operator()(const box&) const { return n(0); }
         checked operator()(const explicit_mesh&) const { return n(0); }

@@ -351,10 +351,10 @@ private:
     output_options read_output(const json& value);
     void check_totals(const std::vector<object>& objects);
 
-    // slices or stacks of a sphere or a torus: an integer >= minimum, or "auto" (its flag set;
-    // the value stays for the caller to fill with the cap).
-    void tessellation_count(const json& object, std::string_view key, std::uint32_t& target,
-                            bool& automatic, std::uint64_t minimum) {
+    // slices or stacks of a sphere or a torus: an integer >= minimum, or "auto" (its budget
+    // filled in by read_auto_tessellation).
+    void read_tessellation_count(const json& object, std::string_view key,
+                                 tessellation_count& target, std::uint64_t minimum) {
         const json* value = field(object, key);
         if (value == nullptr) {
             return;
@@ -362,7 +362,7 @@ private:
         auto scope = at(key);
         if (value->is_string()) {
             if (value->get_ref<const std::string&>() == "auto") {
-                automatic = true;
+                target = automatic_tessellation{};
             } else {
                 report(error_code::wrong_type,
                        "expected an integer or \"auto\", got " + type_name(*value));
@@ -374,35 +374,24 @@ private:
         }
     }
 
-    // max_error beside "auto" slices or stacks, and the auto values' caps: the largest
-    // tessellation auto may choose, 1024 x 512 (or less, by halving, to stay within
-    // max_tessellation), held until the renderer resolves it.
-    void read_auto_tessellation(const json& object, std::uint32_t& slices, std::uint32_t& stacks,
-                                auto_tessellation& automatic, std::uint32_t min_slices,
-                                std::uint32_t min_stacks) {
+    // max_error beside "auto" slices or stacks, given to each "auto" count with the
+    // max_tessellation in force, which bounds what auto may choose (most_auto_may_choose).
+    void read_auto_tessellation(const json& object, tessellation_count& slices,
+                                tessellation_count& stacks) {
+        automatic_tessellation automatic;
+        automatic.max_tessellation = bounds_.max_tessellation;
         optional_field(object, "max_error", automatic.max_error, [&](const json& v) {
             return number(v, rule{[](double x) { return x > 0 && x <= 255; },
                                   "must be > 0 and <= 255 (8-bit levels)"});
         });
-        if (field(object, "max_error") != nullptr && !automatic.any()) {
+        if (field(object, "max_error") != nullptr && !slices.is_automatic() &&
+            !stacks.is_automatic()) {
             report_at("max_error", error_code::invalid_value,
                       "max_error applies only when slices or stacks is \"auto\"");
         }
-        if (automatic.slices) {
-            slices = 1024;
-        }
-        if (automatic.stacks) {
-            stacks = 512;
-        }
-        while (std::uint64_t{slices} * stacks > bounds_.max_tessellation &&
-               ((automatic.slices && slices / 2 >= min_slices) ||
-                (automatic.stacks && stacks / 2 >= min_stacks))) {
-            if (automatic.slices && slices / 2 >= min_slices) {
-                slices /= 2;
-            }
-            if (automatic.stacks && stacks / 2 >= min_stacks &&
-                std::uint64_t{slices} * stacks > bounds_.max_tessellation) {
-                stacks /= 2;
+        for (tessellation_count* each : {&slices, &stacks}) {
+            if (each->is_automatic()) {
+                *each = automatic;
             }
         }
     }
@@ -927,9 +916,9 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
         sphere s;
         only_known_keys(value, {"radius", "slices", "stacks", "max_error"});
         optional_field(value, "radius", s.radius, radius);
-        tessellation_count(value, "slices", s.slices, s.automatic.slices, 3);
-        tessellation_count(value, "stacks", s.stacks, s.automatic.stacks, 2);
-        read_auto_tessellation(value, s.slices, s.stacks, s.automatic, 3, 2);
+        read_tessellation_count(value, "slices", s.slices, sphere::min_slices);
+        read_tessellation_count(value, "stacks", s.stacks, sphere::min_stacks);
+        read_auto_tessellation(value, s.slices, s.stacks);
         return clean_since(start) ? checked_tessellation(s) : std::nullopt;
     }
     if (kind == "box") {
@@ -987,9 +976,9 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
     only_known_keys(value, {"major_radius", "minor_radius", "slices", "stacks", "max_error"});
     optional_field(value, "major_radius", t.major_radius, radius);
     optional_field(value, "minor_radius", t.minor_radius, radius);
-    tessellation_count(value, "slices", t.slices, t.automatic.slices, 3);
-    tessellation_count(value, "stacks", t.stacks, t.automatic.stacks, 3);
-    read_auto_tessellation(value, t.slices, t.stacks, t.automatic, 3, 3);
+    read_tessellation_count(value, "slices", t.slices, torus::min_slices);
+    read_tessellation_count(value, "stacks", t.stacks, torus::min_stacks);
+    read_auto_tessellation(value, t.slices, t.stacks);
     return clean_since(start) ? checked_tessellation(t) : std::nullopt;
 }
 

@@ -1,3 +1,4 @@
+#include <halfway/protocol/mesh_size.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/camera_matrices.hpp>
 #include <halfway/renderer/normal_matrix.hpp>
@@ -9,6 +10,8 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <type_traits>
+#include <variant>
 
 namespace halfway::renderer {
 
@@ -408,59 +411,95 @@ double predict_max_error(const protocol::scene& scene, std::size_t index, std::u
     return model_of(scene, object).predict(spacing(object.shape, slices, stacks));
 }
 
-std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene) {
+namespace {
+
+// The choice for one sphere or torus with an "auto" count.
+template <typename Primitive>
+tessellation_choice choose(const protocol::scene& scene, std::size_t index, const Primitive& shape,
+                           const protocol::automatic_tessellation& budget) {
+    const auto& object = scene.objects[index];
+    const error_model model = model_of(scene, object);
+    // The largest spacing that meets the budget, and no coarser than the silhouette (and
+    // a discontinuity's smear, when it alone would break the budget) allow.
+    double wanted =
+        model.reference_spacing *
+        std::pow(budget.max_error / std::max(model.reference_error, 1e-12), 1 / model.order);
+    wanted = std::min(wanted, model.sagitta_spacing);
+    if (model.discontinuity_error > budget.max_error) {
+        wanted = std::min(wanted, model.discontinuity_spacing);
+    }
+    const double reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
+    const double refine = std::max(1.0 / 8, reference_spacing / wanted);
+    // Never past the worst case the parser checked the limits against; a fixed count is that
+    // count.
+    const protocol::grid_size most = protocol::most_auto_may_choose(shape);
+    const auto pick = [&](const protocol::tessellation_count& count, std::uint32_t reference,
+                          std::uint32_t minimum, std::uint32_t cap) {
+        if (!count.is_automatic()) {
+            return cap;
+        }
+        const double ideal = std::ceil(reference * refine);
+        return std::clamp<std::uint32_t>(std::uint32_t(std::min(ideal, 1e9)), minimum, cap);
+    };
+    tessellation_choice choice;
+    choice.object = index;
+    choice.max_error = budget.max_error;
+    choice.slices = pick(shape.slices, reference_slices, Primitive::min_slices, most.slices);
+    choice.stacks = pick(shape.stacks, reference_stacks, Primitive::min_stacks, most.stacks);
+    choice.predicted_max_error = model.predict(spacing(object.shape, choice.slices, choice.stacks));
+    choice.meets_budget = choice.predicted_max_error <= budget.max_error * (1 + 1e-9);
+    return choice;
+}
+
+} // namespace
+
+std::vector<tessellation_choice> choose_tessellation(const protocol::scene& scene) {
     std::vector<tessellation_choice> choices;
     for (std::size_t index = 0; index < scene.objects.size(); ++index) {
-        auto& shape = scene.objects[index].shape;
-        protocol::auto_tessellation* automatic = nullptr;
-        std::uint32_t* slices = nullptr;
-        std::uint32_t* stacks = nullptr;
-        std::uint32_t min_stacks = 2;
-        if (auto* s = std::get_if<protocol::sphere>(&shape)) {
-            automatic = &s->automatic;
-            slices = &s->slices;
-            stacks = &s->stacks;
-        } else if (auto* t = std::get_if<protocol::torus>(&shape)) {
-            automatic = &t->automatic;
-            slices = &t->slices;
-            stacks = &t->stacks;
-            min_stacks = 3;
-        }
-        if (automatic == nullptr || !automatic->any()) {
-            continue;
-        }
-        const auto& object = scene.objects[index];
-        const error_model model = model_of(scene, object);
-        // The largest spacing that meets the budget, and no coarser than the silhouette (and
-        // a discontinuity's smear, when it alone would break the budget) allow.
-        double wanted = model.reference_spacing *
-                        std::pow(automatic->max_error / std::max(model.reference_error, 1e-12),
-                                 1 / model.order);
-        wanted = std::min(wanted, model.sagitta_spacing);
-        if (model.discontinuity_error > automatic->max_error) {
-            wanted = std::min(wanted, model.discontinuity_spacing);
-        }
-        const double reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
-        const double refine = std::max(1.0 / 8, reference_spacing / wanted);
-        tessellation_choice choice;
-        choice.object = index;
-        choice.max_error = automatic->max_error;
-        // The caps are what the parser left in the auto values.
-        if (automatic->slices) {
-            const double ideal = std::ceil(reference_slices * refine);
-            *slices = std::clamp<std::uint32_t>(std::uint32_t(std::min(ideal, 1e9)), 3, *slices);
-        }
-        if (automatic->stacks) {
-            const double ideal = std::ceil(reference_stacks * refine);
-            *stacks =
-                std::clamp<std::uint32_t>(std::uint32_t(std::min(ideal, 1e9)), min_stacks, *stacks);
-        }
-        choice.slices = *slices;
-        choice.stacks = *stacks;
-        choice.predicted_max_error = model.predict(spacing(shape, *slices, *stacks));
-        choice.meets_budget = choice.predicted_max_error <= automatic->max_error * (1 + 1e-9);
-        *automatic = {};
-        choices.push_back(choice);
+        std::visit(
+            [&](const auto& shape) {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    if (const auto* budget = protocol::automatic_of(shape)) {
+                        choices.push_back(choose(scene, index, shape, *budget));
+                    }
+                }
+            },
+            scene.objects[index].shape);
+    }
+    return choices;
+}
+
+bool has_auto_tessellation(const protocol::scene& scene) {
+    return std::any_of(scene.objects.begin(), scene.objects.end(), [](const auto& object) {
+        return std::visit(
+            [](const auto& shape) {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    return protocol::automatic_of(shape) != nullptr;
+                } else {
+                    return false;
+                }
+            },
+            object.shape);
+    });
+}
+
+std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene) {
+    auto choices = choose_tessellation(scene);
+    for (const tessellation_choice& choice : choices) {
+        std::visit(
+            [&](auto& shape) {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    shape.slices = choice.slices;
+                    shape.stacks = choice.stacks;
+                }
+            },
+            scene.objects[choice.object].shape);
     }
     return choices;
 }

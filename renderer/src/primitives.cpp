@@ -50,6 +50,16 @@ double centred_fraction(std::uint64_t k, std::uint64_t n) {
     return (2 * static_cast<double>(k) - static_cast<double>(n)) / static_cast<double>(n);
 }
 
+// Geometry has a definite count: an "auto" one must have been chosen first.
+std::uint32_t fixed_count(const protocol::tessellation_count& count) {
+    if (const auto fixed = count.fixed()) {
+        return *fixed;
+    }
+    throw std::invalid_argument(
+        "an \"auto\" slices or stacks reached the geometry builder unresolved "
+        "(renderer::resolve_auto_tessellation chooses it)");
+}
+
 // Reserves exactly what protocol::drawn_size says the primitive draws: the counts live in one
 // place, and a test holds every builder to them.
 void reserve(mesh_data& mesh, const protocol::mesh& shape) {
@@ -124,8 +134,8 @@ void add_cap(mesh_data& mesh, double radius, double y, std::uint32_t slices, boo
 
 mesh_data build_sphere(const protocol::sphere& shape, const stop_predicate& should_stop) {
     stop_poll poll(should_stop);
-    const std::uint32_t slices = shape.slices;
-    const std::uint32_t stacks = shape.stacks;
+    const std::uint32_t slices = fixed_count(shape.slices);
+    const std::uint32_t stacks = fixed_count(shape.stacks);
     mesh_data mesh;
     reserve(mesh, shape);
     for (std::uint32_t i = 0; i <= stacks; ++i) {
@@ -270,8 +280,8 @@ mesh_data build_cone(const protocol::cone& shape, const stop_predicate& should_s
 
 mesh_data build_torus(const protocol::torus& shape, const stop_predicate& should_stop) {
     stop_poll poll(should_stop);
-    const std::uint32_t slices = shape.slices;
-    const std::uint32_t stacks = shape.stacks;
+    const std::uint32_t slices = fixed_count(shape.slices);
+    const std::uint32_t stacks = fixed_count(shape.stacks);
     const double major = shape.major_radius;
     const double minor = shape.minor_radius;
     mesh_data mesh;

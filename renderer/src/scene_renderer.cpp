@@ -187,12 +187,19 @@ std::uint64_t uploaded_bytes(const uploaded_mesh& mesh) {
            geometry_entry_overhead_bytes;
 }
 
+// A count in a geometry key. render() resolves "auto" before any geometry is looked up, so
+// none reaches here; should one, 0 (never a valid count) keeps it off every built mesh's key.
+unsigned count_of(const protocol::tessellation_count& count) {
+    return count.fixed().value_or(0);
+}
+
 // Everything build_mesh reads from a mesh: equal keys build identical geometry. Doubles are
 // written exactly (%a). An explicit mesh without a digest has no key.
 std::optional<std::string> geometry_key(const protocol::mesh& shape) {
     char key[256];
     if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
-        std::snprintf(key, sizeof key, "sphere %a %u %u", s->radius, s->slices, s->stacks);
+        std::snprintf(key, sizeof key, "sphere %a %u %u", s->radius, count_of(s->slices),
+                      count_of(s->stacks));
     } else if (const auto* b = std::get_if<protocol::box>(&shape)) {
         std::snprintf(key, sizeof key, "box %a %a %a", b->size.x, b->size.y, b->size.z);
     } else if (const auto* p = std::get_if<protocol::plane>(&shape)) {
@@ -206,7 +213,7 @@ std::optional<std::string> geometry_key(const protocol::mesh& shape) {
                       k->stacks, int(k->cap));
     } else if (const auto* t = std::get_if<protocol::torus>(&shape)) {
         std::snprintf(key, sizeof key, "torus %a %a %u %u", t->major_radius, t->minor_radius,
-                      t->slices, t->stacks);
+                      count_of(t->slices), count_of(t->stacks));
     } else {
         const auto& m = std::get<protocol::explicit_mesh>(shape);
         if (m.digest.empty()) {

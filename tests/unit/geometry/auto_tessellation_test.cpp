@@ -3,6 +3,7 @@
 // ray-cast truth in tests/gl/accuracy_test.cpp and bench/speed_vs_error (docs/accuracy.md).
 
 #include <halfway/protocol/canonical.hpp>
+#include <halfway/protocol/mesh_size.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
 
@@ -43,10 +44,10 @@ std::uint32_t chosen_slices(const std::string& text) {
 TEST(AutoTessellation, TheParserKeepsAutoAndTheCapsForTheLimits) {
     const auto scene = parse(scene_text("vertex", 50, 512));
     const auto& sphere = std::get<protocol::sphere>(scene.objects[0].shape);
-    EXPECT_TRUE(sphere.automatic.slices && sphere.automatic.stacks);
-    EXPECT_EQ(sphere.automatic.max_error, 1);
-    EXPECT_EQ(sphere.slices, 1024u);
-    EXPECT_EQ(sphere.stacks, 512u);
+    EXPECT_TRUE(sphere.slices.is_automatic() && sphere.stacks.is_automatic());
+    EXPECT_EQ(protocol::automatic_of(sphere)->max_error, 1);
+    EXPECT_EQ(protocol::most_auto_may_choose(sphere).slices, 1024u);
+    EXPECT_EQ(protocol::most_auto_may_choose(sphere).stacks, 512u);
     // The canonical form keeps "auto" (what it becomes is the renderer's, in the ETag's
     // version), so auto and its resolution hash differently.
     const auto canonical = protocol::canonical_json(scene);
@@ -63,7 +64,8 @@ TEST(AutoTessellation, TheParserKeepsAutoAndTheCapsForTheLimits) {
     protocol::limits small;
     small.max_tessellation = 10000;
     const auto capped = parse(scene_text("vertex", 50, 512), small);
-    const auto& capped_sphere = std::get<protocol::sphere>(capped.objects[0].shape);
+    const auto capped_sphere =
+        protocol::most_auto_may_choose(std::get<protocol::sphere>(capped.objects[0].shape));
     EXPECT_LE(std::uint64_t{capped_sphere.slices} * capped_sphere.stacks, 10000u);
     EXPECT_GE(capped_sphere.slices, 64u);
 }
@@ -73,17 +75,17 @@ TEST(AutoTessellation, ResolvingReplacesAutoAndSaysWhat) {
     const auto choices = resolve_auto_tessellation(scene);
     ASSERT_EQ(choices.size(), 1u);
     const auto& sphere = std::get<protocol::sphere>(scene.objects[0].shape);
-    EXPECT_FALSE(sphere.automatic.any());
+    EXPECT_FALSE(sphere.slices.is_automatic() || sphere.stacks.is_automatic());
     EXPECT_EQ(sphere.slices, choices[0].slices);
     EXPECT_EQ(sphere.stacks, choices[0].stacks);
     EXPECT_EQ(choices[0].stacks, (choices[0].slices + 1) / 2) << "the reference grid's 2 : 1";
     EXPECT_TRUE(choices[0].meets_budget);
     EXPECT_LE(choices[0].predicted_max_error, 1.0);
-    EXPECT_GT(predict_max_error(scene, 0, sphere.slices - 8, sphere.stacks - 4), 1.0)
+    EXPECT_GT(predict_max_error(scene, 0, choices[0].slices - 8, choices[0].stacks - 4), 1.0)
         << "the cheapest that meets the budget, not more";
     EXPECT_EQ(
-        describe(choices), "objects/0=" + std::to_string(sphere.slices) + "x" +
-                               std::to_string(sphere.stacks) + ";predicted=" +
+        describe(choices), "objects/0=" + std::to_string(choices[0].slices) + "x" +
+                               std::to_string(choices[0].stacks) + ";predicted=" +
                                [&] {
                                    char text[32];
                                    std::snprintf(text, sizeof text, "%.3g",

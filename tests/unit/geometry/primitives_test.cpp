@@ -48,13 +48,15 @@ std::vector<primitive_case> cases() {
     std::vector<primitive_case> out;
     for (const protocol::sphere s : {protocol::sphere{}, protocol::sphere{1, 3, 2},
                                      protocol::sphere{2.5, 7, 5}, protocol::sphere{0.1, 64, 33}}) {
-        const std::uint64_t row = s.slices + 1;
-        out.push_back({"sphere " + std::to_string(s.slices) + "x" + std::to_string(s.stacks), s,
-                       (s.stacks + 1ull) * row, 2ull * s.slices * (s.stacks - 1), true,
-                       [s, row](std::size_t v) {
+        const std::uint32_t slices = *s.slices.fixed();
+        const std::uint32_t stacks = *s.stacks.fixed();
+        const std::uint64_t row = slices + 1;
+        out.push_back({"sphere " + std::to_string(slices) + "x" + std::to_string(stacks), s,
+                       (stacks + 1ull) * row, 2ull * slices * (stacks - 1), true,
+                       [slices, stacks, row](std::size_t v) {
                            const std::size_t i = v / row; // the vertex's stack
-                           const double theta = pi * static_cast<double>(i) / s.stacks;
-                           const double phi = 2 * pi * static_cast<double>(v % row) / s.slices;
+                           const double theta = pi * static_cast<double>(i) / stacks;
+                           const double phi = 2 * pi * static_cast<double>(v % row) / slices;
                            return glm::dvec3(std::sin(theta) * std::cos(phi), std::cos(theta),
                                              -std::sin(theta) * std::sin(phi));
                        }});
@@ -107,13 +109,15 @@ std::vector<primitive_case> cases() {
     }
     for (const protocol::torus t :
          {protocol::torus{}, protocol::torus{2, 0.5, 3, 3}, protocol::torus{1, 0.9, 17, 11}}) {
-        const std::uint64_t row = t.stacks + 1;
-        out.push_back({"torus " + std::to_string(t.slices) + "x" + std::to_string(t.stacks), t,
-                       (t.slices + 1ull) * row, 2ull * t.slices * t.stacks, true,
-                       [t, row](std::size_t v) {
+        const std::uint32_t slices = *t.slices.fixed();
+        const std::uint32_t stacks = *t.stacks.fixed();
+        const std::uint64_t row = stacks + 1;
+        out.push_back({"torus " + std::to_string(slices) + "x" + std::to_string(stacks), t,
+                       (slices + 1ull) * row, 2ull * slices * stacks, true,
+                       [slices, stacks, row](std::size_t v) {
                            const std::size_t i = v / row; // the vertex's slice
-                           const double phi = 2 * pi * static_cast<double>(i) / t.slices;
-                           const double psi = 2 * pi * static_cast<double>(v % row) / t.stacks;
+                           const double phi = 2 * pi * static_cast<double>(i) / slices;
+                           const double psi = 2 * pi * static_cast<double>(v % row) / stacks;
                            return std::cos(psi) * around_y(phi) + glm::dvec3(0, std::sin(psi), 0);
                        }});
     }
@@ -185,31 +189,33 @@ TEST(Sphere, VerticesFollowTheProtocolFormula) {
     for (const protocol::sphere s :
          {protocol::sphere{}, protocol::sphere{3, 5, 3}, protocol::sphere{0.5, 12, 6}}) {
         const mesh_data mesh = build_sphere(s);
-        const std::size_t row = s.slices + 1;
-        for (std::size_t i = 0; i <= s.stacks; ++i) {
-            for (std::size_t j = 0; j <= s.slices; ++j) {
+        const std::uint32_t slices = *s.slices.fixed();
+        const std::uint32_t stacks = *s.stacks.fixed();
+        const std::size_t row = slices + 1;
+        for (std::size_t i = 0; i <= stacks; ++i) {
+            for (std::size_t j = 0; j <= slices; ++j) {
                 const glm::dvec3 p = mesh.positions[i * row + j];
-                const double theta = pi * static_cast<double>(i) / s.stacks;
-                const double phi = 2 * pi * static_cast<double>(j) / s.slices;
+                const double theta = pi * static_cast<double>(i) / stacks;
+                const double phi = 2 * pi * static_cast<double>(j) / slices;
                 const glm::dvec3 formula =
                     s.radius * glm::dvec3(std::sin(theta) * std::cos(phi), std::cos(theta),
                                           -std::sin(theta) * std::sin(phi));
                 // std::sin of the rounded 2 pi j / n is itself off by up to ~1e-15.
                 EXPECT_NEAR(glm::length(p - formula), 0.0, 4e-15 * s.radius);
                 // The seam repeats j = 0 exactly, so no crack can open there.
-                EXPECT_EQ(mesh.positions[i * row + s.slices], mesh.positions[i * row]);
+                EXPECT_EQ(mesh.positions[i * row + slices], mesh.positions[i * row]);
             }
         }
         // Poles and (for an even stack count) the equator are exact, not 1e-16 off.
-        for (std::size_t j = 0; j <= s.slices; ++j) {
+        for (std::size_t j = 0; j <= slices; ++j) {
             EXPECT_EQ(mesh.positions[j], glm::dvec3(0, s.radius, 0));
-            EXPECT_EQ(mesh.positions[s.stacks * row + j], glm::dvec3(0, -s.radius, 0));
-            if (s.stacks % 2 == 0) {
-                EXPECT_EQ(mesh.positions[s.stacks / 2 * row + j].y, 0.0);
+            EXPECT_EQ(mesh.positions[stacks * row + j], glm::dvec3(0, -s.radius, 0));
+            if (stacks % 2 == 0) {
+                EXPECT_EQ(mesh.positions[stacks / 2 * row + j].y, 0.0);
             }
         }
-        if (s.stacks % 2 == 0) {
-            EXPECT_EQ(mesh.positions[s.stacks / 2 * row], glm::dvec3(s.radius, 0, 0));
+        if (stacks % 2 == 0) {
+            EXPECT_EQ(mesh.positions[stacks / 2 * row], glm::dvec3(s.radius, 0, 0));
         }
     }
 }
@@ -217,12 +223,14 @@ TEST(Sphere, VerticesFollowTheProtocolFormula) {
 TEST(Sphere, TrianglesAreTheProtocolSplit) {
     const protocol::sphere s{1, 4, 3};
     const mesh_data mesh = build_sphere(s);
-    const std::uint32_t row = s.slices + 1;
+    const std::uint32_t slices = *s.slices.fixed();
+    const std::uint32_t stacks = *s.stacks.fixed();
+    const std::uint32_t row = slices + 1;
     std::vector<std::uint32_t> expected;
-    for (std::uint32_t i = 0; i < s.stacks; ++i) {
-        for (std::uint32_t j = 0; j < s.slices; ++j) {
+    for (std::uint32_t i = 0; i < stacks; ++i) {
+        for (std::uint32_t j = 0; j < slices; ++j) {
             const std::uint32_t a = i * row + j, b = a + row, c = b + 1, d = a + 1;
-            if (i + 1 < s.stacks) {
+            if (i + 1 < stacks) {
                 expected.insert(expected.end(), {a, b, c});
             }
             if (i > 0) {

@@ -73,24 +73,56 @@ struct material {
 };
 
 // Primitives: parameters and their defaults are documented in docs/scene.md.
-// "slices" / "stacks": "auto" on a sphere or a torus: the renderer picks the cheapest value
-// its error predictor expects to meet `max_error` (8-bit levels) for the scene
-// (renderer/auto_tessellation.hpp). Until then slices and stacks hold the largest value auto
-// may choose (auto_tessellation_cap), so that every limit is checked against the worst case.
-struct auto_tessellation {
-    bool slices = false;
-    bool stacks = false;
-    double max_error = 1;
 
-    bool any() const { return slices || stacks; }
-    friend bool operator==(const auto_tessellation&, const auto_tessellation&) = default;
+// "slices" / "stacks": "auto" on a sphere or a torus. The count is the renderer's to choose
+// (renderer/auto_tessellation.hpp): the cheapest its error predictor expects to keep the
+// object's worst shading error within `max_error` 8-bit levels for the scene, and never more
+// than most_auto_may_choose() (mesh_size.hpp) allows, the worst case every limit was checked
+// against. That worst case depends on the max_tessellation the scene was parsed under, so the
+// parser keeps it here: the renderer has no limits of its own. The parser gives both counts
+// of one primitive the same value.
+struct automatic_tessellation {
+    double max_error = 1;                        // > 0 and <= 255
+    std::uint64_t max_tessellation = 1ull << 20; // limits::max_tessellation at parse time
+
+    friend bool operator==(const automatic_tessellation&, const automatic_tessellation&) = default;
+};
+
+// A sphere's or a torus's slices or stacks: either a fixed count or "auto". There is no
+// conversion to a number: code that needs one asks fixed(), which an "auto" never answers.
+class tessellation_count {
+public:
+    constexpr tessellation_count(std::uint32_t count) noexcept : value_(count) {}
+    constexpr tessellation_count(automatic_tessellation automatic) noexcept : value_(automatic) {}
+
+    constexpr bool is_automatic() const noexcept {
+        return std::holds_alternative<automatic_tessellation>(value_);
+    }
+    // The count when fixed; nullopt for "auto".
+    constexpr std::optional<std::uint32_t> fixed() const noexcept {
+        if (const auto* count = std::get_if<std::uint32_t>(&value_)) {
+            return *count;
+        }
+        return std::nullopt;
+    }
+    // The error budget when "auto"; nullptr for a fixed count.
+    constexpr const automatic_tessellation* automatic() const noexcept {
+        return std::get_if<automatic_tessellation>(&value_);
+    }
+
+    friend bool operator==(const tessellation_count&, const tessellation_count&) = default;
+
+private:
+    std::variant<std::uint32_t, automatic_tessellation> value_;
 };
 
 struct sphere {
+    static constexpr std::uint32_t min_slices = 3;
+    static constexpr std::uint32_t min_stacks = 2;
+
     double radius = 1;
-    std::uint32_t slices = 32; // >= 3, around the y axis
-    std::uint32_t stacks = 16; // >= 2, pole to pole
-    auto_tessellation automatic{};
+    tessellation_count slices = 32u; // >= 3, around the y axis
+    tessellation_count stacks = 16u; // >= 2, pole to pole
 };
 
 struct box {
@@ -120,12 +152,21 @@ struct cone {
 };
 
 struct torus {
-    double major_radius = 0.75; // centre of the tube from the y axis
-    double minor_radius = 0.25; // radius of the tube
-    std::uint32_t slices = 48;  // >= 3, around the y axis
-    std::uint32_t stacks = 24;  // >= 3, around the tube
-    auto_tessellation automatic{};
+    static constexpr std::uint32_t min_slices = 3;
+    static constexpr std::uint32_t min_stacks = 3;
+
+    double major_radius = 0.75;      // centre of the tube from the y axis
+    double minor_radius = 0.25;      // radius of the tube
+    tessellation_count slices = 48u; // >= 3, around the y axis
+    tessellation_count stacks = 24u; // >= 3, around the tube
 };
+
+// The "auto" of a sphere or a torus: that of its slices when "auto", else that of its stacks;
+// nullptr when both are fixed.
+template <typename Primitive>
+constexpr const automatic_tessellation* automatic_of(const Primitive& shape) noexcept {
+    return shape.slices.is_automatic() ? shape.slices.automatic() : shape.stacks.automatic();
+}
 
 enum class normals_mode { smooth, flat };
 

@@ -31,8 +31,9 @@ struct tessellation_choice {
     std::uint32_t stacks = 0;
     double predicted_max_error = 0; // 8-bit levels, for the values chosen
     double max_error = 1;           // the budget asked for
-    // False when the budget would need more than auto may choose (the cap, or a fixed
-    // slices or stacks beside an auto one): the values are then the finest allowed.
+    // False when the budget would need more than auto may choose (the worst case the limits
+    // allow, or a fixed slices or stacks beside an auto one): the values are then the finest
+    // allowed.
     bool meets_budget = true;
 };
 
@@ -41,9 +42,18 @@ struct tessellation_choice {
 double predict_max_error(const protocol::scene& scene, std::size_t index, std::uint32_t slices,
                          std::uint32_t stacks);
 
-// Replaces every "auto" slices and stacks of the scene's objects by the chosen values (never
-// more than the caps the parser left in them) and clears the auto flags; returns one choice
-// per object that had an auto.
+// What "auto" becomes in this scene: one choice per sphere or torus with an "auto" count, in
+// object order. An "auto" count gets the cheapest value the predictor expects to meet the
+// budget, at least the primitive's minimum and at most protocol::most_auto_may_choose() (the
+// worst case the scene's limits were checked against); a fixed count beside it stays as it is.
+std::vector<tessellation_choice> choose_tessellation(const protocol::scene& scene);
+
+// Whether any object still has an "auto" count.
+bool has_auto_tessellation(const protocol::scene& scene);
+
+// Replaces every "auto" count of the scene's objects by its choice (choose_tessellation), so
+// that the scene holds only fixed counts and geometry can be built from it; returns the
+// choices.
 std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene);
 
 // "objects/0=146x73;predicted=0.81;max_error=1" for each choice, separated by ", ": the

@@ -14,7 +14,8 @@
 //
 // The parameters are those of a validated scene (protocol::parse_scene); with them every
 // index fits in 32 bits. A builder given counts whose indices would not fit throws
-// std::length_error.
+// std::length_error, and one given an "auto" slices or stacks (not yet chosen by
+// resolve_auto_tessellation) throws std::invalid_argument.
 //
 // Each builder asks `should_stop` (cancellation.hpp) about every 64k vertices or triangles of
 // work and throws render_stopped when it says stop; an empty one is never asked.
