@@ -8,6 +8,7 @@ halfway_add_gtest(protocol_test TIER unit
         parse_scene_test.cpp
         robustness_test.cpp
         sha256_test.cpp
+        tessellation_count_test.cpp
         transform_test.cpp
     LIBS halfway::protocol)
 # mesh_cache_test looks at the structural scan behind the cache (protocol/src/mesh_spans.hpp).

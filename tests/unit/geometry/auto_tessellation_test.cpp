@@ -10,6 +10,9 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <variant>
 
 namespace halfway::renderer {
 namespace {
@@ -150,7 +153,56 @@ TEST(AutoTessellation, OnlyTheAutoDimensionIsChosen) {
     const auto& torus = std::get<protocol::torus>(scene.objects[0].shape);
     EXPECT_EQ(torus.slices, 96u);
     EXPECT_EQ(choices[0].slices, 96u);
-    EXPECT_GE(torus.stacks, 3u);
+    EXPECT_GE(torus.stacks.fixed(), 3u);
+}
+
+// The renderer never chooses past the worst case the parser checked the limits against, with
+// default limits, with a smaller max_tessellation, and beside a fixed count.
+TEST(AutoTessellation, TheCapIsTheWorstCaseTheLimitsChecked) {
+    const std::string tight =
+        R"({"sphere": {"slices": "auto", "stacks": "auto", "max_error": 0.1}})";
+    protocol::limits small;
+    small.max_tessellation = 10000;
+    for (const auto& [mesh, bounds] :
+         {std::pair{tight, protocol::limits{}}, std::pair{tight, small},
+          std::pair{
+              std::string(R"({"torus": {"slices": "auto", "stacks": 2000, "max_error": 0.1}})"),
+              protocol::limits{}}}) {
+        SCOPED_TRACE(mesh + " under max_tessellation " + std::to_string(bounds.max_tessellation));
+        const auto scene = parse(scene_text("vertex", 500, 512, mesh, "phong"), bounds);
+        const auto choices = choose_tessellation(scene);
+        ASSERT_EQ(choices.size(), 1u);
+        EXPECT_FALSE(choices[0].meets_budget);
+        const auto most = std::visit(
+            [](const auto& shape) -> protocol::grid_size {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    return protocol::most_auto_may_choose(shape);
+                } else {
+                    return {};
+                }
+            },
+            scene.objects[0].shape);
+        EXPECT_EQ(choices[0].slices, most.slices);
+        EXPECT_EQ(choices[0].stacks, most.stacks);
+        EXPECT_LE(std::uint64_t{choices[0].slices} * choices[0].stacks, bounds.max_tessellation);
+    }
+}
+
+TEST(AutoTessellation, ChoosingLeavesTheSceneAsItIs) {
+    auto scene = parse(scene_text("fragment", 50, 512));
+    const auto chosen = choose_tessellation(scene);
+    ASSERT_EQ(chosen.size(), 1u);
+    EXPECT_TRUE(has_auto_tessellation(scene));
+    const auto& sphere = std::get<protocol::sphere>(scene.objects[0].shape);
+    EXPECT_TRUE(sphere.slices.is_automatic() && sphere.stacks.is_automatic());
+    const auto resolved = resolve_auto_tessellation(scene);
+    EXPECT_FALSE(has_auto_tessellation(scene));
+    ASSERT_EQ(resolved.size(), 1u);
+    EXPECT_EQ(describe(resolved), describe(chosen));
+    EXPECT_EQ(sphere.slices.fixed(), chosen[0].slices);
+    EXPECT_EQ(sphere.stacks.fixed(), chosen[0].stacks);
 }
 
 } // namespace
