@@ -4,6 +4,7 @@
 #include "shader_variant.hpp"
 
 #include <halfway/protocol/transform.hpp>
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/camera_matrices.hpp>
 #include <halfway/renderer/mesh_builder.hpp>
 #include <halfway/renderer/normal_matrix.hpp>
@@ -869,12 +870,22 @@ scene_renderer::scene_renderer(scene_renderer&&) noexcept = default;
 scene_renderer& scene_renderer::operator=(scene_renderer&&) noexcept = default;
 
 render_result scene_renderer::render(const protocol::scene& scene, const render_options& options) {
+    if (has_auto_tessellation(scene)) {
+        protocol::scene resolved = scene;
+        resolve_auto_tessellation(resolved);
+        return impl_->render(resolved, options);
+    }
     return impl_->render(scene, options);
 }
 
 std::variant<std::vector<glm::vec4>, std::string>
 scene_renderer::capture_vertex_colours(const protocol::scene& scene, std::size_t object_index,
                                        const render_options& options) {
+    if (has_auto_tessellation(scene)) {
+        protocol::scene resolved = scene;
+        resolve_auto_tessellation(resolved);
+        return impl_->capture(resolved, object_index, options);
+    }
     return impl_->capture(scene, object_index, options);
 }
 

@@ -9,6 +9,7 @@
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/mesh_builder.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
@@ -374,6 +375,25 @@ TEST_F(SceneRenderer, RenderingIsDeterministicAcrossRunsAndContexts) {
     const auto third =
         renderer::encode(*elsewhere.picture, renderer::image_format::png, scene.output.compression);
     EXPECT_EQ(first.bytes, third.bytes) << "a second context gives the same bytes";
+}
+
+// "auto" left in the scene is chosen by render() itself, on a copy: the same pixels as the
+// scene resolved beforehand (what the daemon and the CLI do to report the choice), and the
+// caller's scene keeps its "auto".
+TEST_F(SceneRenderer, UnresolvedAutoRendersAsItsResolution) {
+    const auto scene = parse(R"({"image": {"width": 96, "height": 96},
+        "lights": [{"position": [1, 2, 3, 1]}], "objects": [
+        {"mesh": {"sphere": {"slices": "auto", "stacks": "auto"}},
+         "material": {"specular": [1, 1, 1], "shininess": 40}},
+        {"mesh": {"torus": {"slices": 24, "stacks": "auto", "max_error": 3}},
+         "transform": [{"translate": [0.5, 0, 1]}]}]})");
+    auto resolved = scene;
+    ASSERT_EQ(renderer::resolve_auto_tessellation(resolved).size(), 2u);
+    ASSERT_FALSE(renderer::has_auto_tessellation(resolved));
+    const auto direct = render(scene);
+    EXPECT_TRUE(renderer::has_auto_tessellation(scene)) << "the caller's scene is left as it was";
+    EXPECT_EQ(direct.samples_8bit, render(resolved).samples_8bit);
+    ASSERT_FALSE(direct.samples_8bit.empty());
 }
 
 // Decodes PNG or EXR bytes with OpenImageIO from memory.

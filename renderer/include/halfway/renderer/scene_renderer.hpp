@@ -91,6 +91,9 @@ public:
     scene_renderer(scene_renderer&&) noexcept;
     scene_renderer& operator=(scene_renderer&&) noexcept;
 
+    // A scene that still has "auto" slices or stacks is drawn with what choose_tessellation
+    // picks (auto_tessellation.hpp), on a copy; callers that report the choice resolve it
+    // first (resolve_auto_tessellation), which leaves nothing for render() to do.
     render_result render(const protocol::scene& scene, const render_options& options = {});
 
     // The per-vertex colours (RGBA) of one object exactly as the vertex stage computes them in
