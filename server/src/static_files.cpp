@@ -83,12 +83,13 @@ std::optional<std::string> static_relative_path(std::string_view request_path) {
         relative += "index.html";
     }
     // Every segment must be a plain name: no empty one (which would make "//etc/passwd" an
-    // absolute path once joined), no "." and no "..".
+    // absolute path once joined), and none that starts with "." (".", "..", and the dotfiles a
+    // folder may hold without meaning to publish them: .env, .git/config, .htpasswd).
     std::size_t start = 0;
     while (start <= relative.size()) {
         const std::size_t end = std::min(relative.find('/', start), relative.size());
         const std::string_view segment(relative.data() + start, end - start);
-        if (segment.empty() || segment == "." || segment == "..") {
+        if (segment.empty() || segment.front() == '.') {
             return std::nullopt;
         }
         start = end + 1;

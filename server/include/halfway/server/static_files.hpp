@@ -11,9 +11,9 @@ namespace halfway::server {
 
 // The relative path a request path names under the static folder, or nullopt when it is not
 // a plain one: it must start with "/", is percent-decoded (a malformed escape is refused), and
-// after decoding may contain no NUL or other control character, no backslash, no empty, "." or
-// ".." segment (so no "//etc/passwd" and no "/%2e%2e/"). "/" and a trailing "/" name
-// index.html.
+// after decoding may contain no NUL or other control character, no backslash, no empty segment
+// and no segment that starts with "." (so no "//etc/passwd", no "/%2e%2e/", and no dotfile or
+// dot-folder: "/.env", "/.git/config", "/a/.hidden"). "/" and a trailing "/" name index.html.
 std::optional<std::string> static_relative_path(std::string_view request_path);
 
 // The Content-Type for a file name by its extension (html, js, css, json, png, svg;
