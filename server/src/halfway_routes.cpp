@@ -1,6 +1,9 @@
 #include "endpoints/endpoints.hpp"
 
 #include <halfway/server/halfway_routes.hpp>
+#include <halfway/server/http_negotiation.hpp>
+
+#include <algorithm>
 
 namespace halfway::server {
 
@@ -16,12 +19,50 @@ public:
 
     std::string next_request_id() const override { return state_->next_request_id(); }
     bool draining() const override { return state_->draining.load(); }
+    std::optional<refusal> screen(const http_request& headers) const override {
+        // The answers dispatch and the POST handlers would give, decided from the headers: only
+        // the POST routes take a body, and only a JSON one.
+        const auto version = headers.version();
+        const std::string_view target = headers.target();
+        const auto path = target.substr(0, target.find('?'));
+        const auto found = routes_.find(path);
+        if (!found) {
+            return refusal{problem_response(protocol::error_code::not_found,
+                                            "no resource at " + std::string(path), version),
+                           "other"};
+        }
+        const auto& served = *found->matched;
+        const auto& methods = served.methods;
+        if (std::find(methods.begin(), methods.end(), headers.method()) == methods.end()) {
+            auto answer = problem_response(protocol::error_code::method_not_allowed,
+                                           std::string(headers.method_string()) +
+                                               " is not allowed on " + served.label,
+                                           version);
+            answer.set(http::field::allow, route_table::allow(served));
+            return refusal{std::move(answer), served.label};
+        }
+        if (headers.method() != verb::post) {
+            return refusal{problem_response(protocol::error_code::invalid_value,
+                                            std::string(headers.method_string()) + " " +
+                                                served.label + " takes no request body",
+                                            version),
+                           served.label};
+        }
+        if (!is_json_media_type(headers[http::field::content_type])) {
+            return refusal{problem_response(protocol::error_code::unsupported_media_type,
+                                            "a scene is sent as Content-Type: application/json",
+                                            version),
+                           served.label};
+        }
+        return std::nullopt;
+    }
     void handle(exchange_ptr request) const override { routes_.dispatch(request); }
     void answered(std::string_view route, unsigned status, double ms) const override {
         // Every 404 is "other", whatever the path: unknown ids do not grow the label set.
         state_->metrics.count_request(status == 404 ? std::string_view("other") : route, status,
                                       ms);
     }
+    void connections_changed(int change) const override { state_->metrics.add_connections(change); }
 
 private:
     std::shared_ptr<app_state> state_;
@@ -102,6 +143,8 @@ std::shared_ptr<const request_handler> make_request_handler(std::shared_ptr<app_
 transport_settings transport_settings_of(const server_config& config) {
     return {.max_header_bytes = config.max_header_bytes,
             .max_body_bytes = config.limits.max_body_bytes,
+            .max_connections = config.max_connections,
+            .max_inflight_body_bytes = config.max_inflight_body_bytes,
             .header_timeout = config.header_timeout,
             .idle_timeout = config.idle_timeout,
             .body_timeout = config.body_timeout,

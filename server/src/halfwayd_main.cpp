@@ -102,6 +102,19 @@ std::vector<option> make_options() {
                        [](server::server_config& c, std::string_view v) {
                            return parse_number(v, c.max_header_bytes, 1u);
                        }});
+    options.push_back({"max-connections",
+                       "connections served at once; one more is answered 503 and closed",
+                       std::to_string(defaults.max_connections),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.max_connections, std::size_t{1});
+                       }});
+    options.push_back({"max-inflight-body-bytes",
+                       "request body bytes being received or held by requests not yet answered, "
+                       "over all connections (503 past it; keep it >= --max-body-bytes)",
+                       std::to_string(defaults.max_inflight_body_bytes),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.max_inflight_body_bytes, std::uint64_t{1});
+                       }});
     using member = std::chrono::milliseconds server::server_config::*;
     const std::pair<const char*, member> timeouts[] = {
         {"header-timeout-ms", &server::server_config::header_timeout},

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <iterator>
 
 namespace halfway::server {
 
@@ -26,7 +27,82 @@ std::string format_log_ms(double ms) {
     return text;
 }
 
+// Room in the read buffer beyond max_header_bytes: one read's worth of body bytes, a pipelined
+// request, the disconnect watch's reads.
+constexpr std::size_t read_buffer_slack = 64 * 1024;
+// The most one read asks for.
+constexpr std::size_t read_size = 64 * 1024;
+
+// Whether a header line of `raw` (the request line, the fields and the empty line after them)
+// starts with a space or a tab: obsolete line folding (RFC 9112 section 5.2), which Beast
+// accepts and folds into the value, and which a server must reject or replace. Also a first
+// field line that starts with white space (RFC 9112 section 2.2).
+bool has_obsolete_line_folding(std::string_view raw) {
+    for (auto end = raw.find("\r\n"); end != std::string_view::npos && end + 2 < raw.size();
+         end = raw.find("\r\n", end + 2)) {
+        if (raw[end + 2] == ' ' || raw[end + 2] == '\t') {
+            return true;
+        }
+    }
+    return false;
+}
+
+// Errors that mean the client went away or was too slow: nobody to answer.
+bool client_went_away(const beast::error_code& ec) {
+    return ec == http::error::end_of_stream || ec == http::error::partial_message ||
+           ec == net::error::eof || ec == beast::error::timeout ||
+           ec == net::error::operation_aborted || ec == net::error::connection_reset ||
+           ec == net::error::broken_pipe;
+}
+
 } // namespace
+
+transport_budget::transport_budget(std::size_t max_connections,
+                                   std::uint64_t max_inflight_body_bytes,
+                                   std::shared_ptr<const request_handler> handler)
+    : max_connections_(max_connections), max_body_bytes_(max_inflight_body_bytes),
+      handler_(std::move(handler)) {}
+
+std::optional<transport_budget::connection_slot> transport_budget::try_admit_connection() {
+    auto live = connections_.load();
+    do {
+        if (live >= max_connections_) {
+            return std::nullopt;
+        }
+    } while (!connections_.compare_exchange_weak(live, live + 1));
+    if (handler_) {
+        handler_->connections_changed(+1);
+    }
+    return connection_slot(shared_from_this());
+}
+
+transport_budget::connection_slot::~connection_slot() {
+    if (budget_) {
+        --budget_->connections_;
+        if (budget_->handler_) {
+            budget_->handler_->connections_changed(-1);
+        }
+    }
+}
+
+bool transport_budget::body_reservation::grow(std::uint64_t bytes) {
+    auto& held = budget_->body_bytes_;
+    auto current = held.load();
+    do {
+        if (bytes > budget_->max_body_bytes_ || current > budget_->max_body_bytes_ - bytes) {
+            return false;
+        }
+    } while (!held.compare_exchange_weak(current, current + bytes));
+    bytes_ += bytes;
+    return true;
+}
+
+void transport_budget::body_reservation::release() {
+    if (bytes_ != 0) {
+        budget_->body_bytes_ -= bytes_;
+        bytes_ = 0;
+    }
+}
 
 double exchange::elapsed_ms() const {
     return std::chrono::duration<double, std::milli>(clock::now() - started_).count();
@@ -35,38 +111,100 @@ double exchange::elapsed_ms() const {
 template <typename Protocol>
 http_session<Protocol>::http_session(socket_type&& socket,
                                      std::shared_ptr<const transport_settings> settings,
-                                     std::shared_ptr<const request_handler> handler)
-    : stream_(std::move(socket)), settings_(std::move(settings)), handler_(std::move(handler)) {}
+                                     std::shared_ptr<const request_handler> handler,
+                                     std::shared_ptr<transport_budget> budget,
+                                     std::optional<transport_budget::connection_slot> slot)
+    : stream_(std::move(socket)), buffer_(settings->max_header_bytes + read_buffer_slack),
+      settings_(std::move(settings)), handler_(std::move(handler)), budget_(std::move(budget)),
+      slot_(std::move(slot)), body_bytes_(budget_),
+      chunk_header_(
+          [this](std::uint64_t size, beast::string_view extensions, beast::error_code& ec) {
+              on_chunk_header(size, std::string_view(extensions.data(), extensions.size()), ec);
+          }) {}
 
 template <typename Protocol>
 void http_session<Protocol>::run() {
     // The acceptor handed us the socket on its own thread; start on the session's strand so
     // that every handler from here on runs there.
+    if (!slot_) {
+        net::dispatch(
+            stream_.get_executor(),
+            beast::bind_front_handler(&http_session::refuse_connection, this->shared_from_this()));
+        return;
+    }
     net::dispatch(stream_.get_executor(), beast::bind_front_handler(&http_session::do_read_header,
                                                                     this->shared_from_this()));
 }
 
 template <typename Protocol>
+void http_session<Protocol>::refuse_connection() {
+    // Answered before the request is read, so that a connection past the limit costs no parser
+    // and no body; do_close then reads and drops the request for up to a second, so that the
+    // client sees the 503 rather than a reset.
+    begin_request();
+    auto answer = problem_response(
+        protocol::error_code::queue_full,
+        "the daemon serves max_connections = " + std::to_string(settings_->max_connections) +
+            " connections already",
+        version_);
+    answer.set(http::field::retry_after, "1");
+    send(std::move(answer), true);
+}
+
+template <typename Protocol>
 void http_session<Protocol>::do_read_header() {
     parser_.emplace();
+    body_bytes_.release(); // the previous request's body went with its parser
     parser_->body_limit(settings_->max_body_bytes);
     parser_->header_limit(settings_->max_header_bytes);
+    parser_->on_chunk_header(chunk_header_);
+    body_refusal_ = body_refusal::none;
+    header_searched_ = 0;
     // One timer covers waiting for the request and receiving its headers: the header timeout
     // on a fresh connection, the keep-alive idle timeout between requests.
     stream_.expires_after(first_request_ ? settings_->header_timeout : settings_->idle_timeout);
     first_request_ = false;
-    http::async_read_header(
-        stream_, buffer_, *parser_,
-        beast::bind_front_handler(&http_session::on_read_header, this->shared_from_this()));
+    read_header_bytes();
 }
 
 template <typename Protocol>
-void http_session<Protocol>::on_read_header(beast::error_code ec, std::size_t /*bytes*/) {
-    if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
-        ec == net::error::operation_aborted || ec == net::error::connection_reset) {
-        // The client went away or idled past the timeout (the stream is closed by then).
+void http_session<Protocol>::read_header_bytes() {
+    const auto data = buffer_.data();
+    const std::string_view text(static_cast<const char*>(data.data()), data.size());
+    // A pipelined request may be in the buffer already; the search goes on where it stopped.
+    const auto end = text.find("\r\n\r\n", header_searched_ < 3 ? 0 : header_searched_ - 3);
+    if (end != std::string_view::npos) {
+        on_read_header(end + 4);
         return;
     }
+    header_searched_ = text.size();
+    if (text.size() >= settings_->max_header_bytes) {
+        begin_request();
+        send(problem_response(protocol::error_code::too_large,
+                              "the request headers exceed the limit of " +
+                                  std::to_string(settings_->max_header_bytes) + " bytes",
+                              version_, http::status::request_header_fields_too_large),
+             true);
+        return;
+    }
+    stream_.async_read_some(
+        buffer_.prepare(std::min(read_size, buffer_.max_size() - buffer_.size())),
+        beast::bind_front_handler(&http_session::on_header_bytes, this->shared_from_this()));
+}
+
+template <typename Protocol>
+void http_session<Protocol>::on_header_bytes(beast::error_code ec, std::size_t bytes) {
+    if (ec) {
+        // The client went away (also half-way through a request) or idled past the timeout:
+        // the stream is closed by then.
+        return;
+    }
+    buffer_.commit(bytes);
+    read_header_bytes();
+}
+
+template <typename Protocol>
+void http_session<Protocol>::begin_request() {
     ++serial_;
     answered_ = false;
     started_ = std::chrono::steady_clock::now();
@@ -77,6 +215,18 @@ void http_session<Protocol>::on_read_header(beast::error_code ec, std::size_t /*
     version_ = 11;
     keep_alive_ = false;
     head_ = false;
+}
+
+template <typename Protocol>
+void http_session<Protocol>::on_read_header(std::size_t header_end) {
+    begin_request();
+    const bool folded = has_obsolete_line_folding(
+        std::string_view(static_cast<const char*>(buffer_.data().data()), header_end));
+    beast::error_code ec;
+    // The whole header is in the buffer, so the parser takes it in one call and stops at the
+    // body (it is not eager).
+    header_bytes_ = parser_->put(buffer_.data(), ec);
+    buffer_.consume(header_bytes_);
     if (ec == http::error::header_limit) {
         send(problem_response(protocol::error_code::too_large,
                               "the request headers exceed the limit of " +
@@ -85,20 +235,36 @@ void http_session<Protocol>::on_read_header(beast::error_code ec, std::size_t /*
              true);
         return;
     }
-    if (ec && ec != http::error::body_limit) {
-        send(problem_response(protocol::error_code::invalid_value,
-                              "malformed HTTP request: " + ec.message(), version_),
-             true);
+    // On body_limit Beast stops short of marking the header done, but every field is in.
+    const bool parsed = (!ec && parser_->is_header_done()) || ec == http::error::body_limit;
+    const auto& message = parser_->get();
+    if (parsed) {
+        method_ = std::string(message.method_string());
+        path_ = std::string(message.target().substr(0, message.target().find('?')));
+        version_ = message.version();
+        keep_alive_ = message.keep_alive();
+        head_ = message.method() == http::verb::head;
+        if (const auto id = message["X-Request-Id"]; acceptable_request_id(id)) {
+            request_id_ = std::string(id);
+        }
+    }
+    // Named for what it is even where Beast fails on it (white space before the first field).
+    if (folded) {
+        send_malformed("obsolete line folding (a header line that starts with a space or a tab) "
+                       "is not accepted (RFC 9112 section 5.2)");
         return;
     }
-    const auto& message = parser_->get();
-    method_ = std::string(message.method_string());
-    path_ = std::string(message.target().substr(0, message.target().find('?')));
-    version_ = message.version();
-    keep_alive_ = message.keep_alive();
-    head_ = message.method() == http::verb::head;
-    if (const auto id = message["X-Request-Id"]; acceptable_request_id(id)) {
-        request_id_ = std::string(id);
+    if (!parsed) {
+        send_malformed("malformed HTTP request: " + ec.message());
+        return;
+    }
+    // RFC 9112 section 3.2: HTTP/1.1 requires exactly one Host; HTTP/1.0 may omit it.
+    const auto hosts = message.count(http::field::host);
+    if (hosts > 1 || (hosts == 0 && version_ >= 11)) {
+        send_malformed(hosts > 1
+                           ? "more than one Host header (RFC 9112 section 3.2)"
+                           : "an HTTP/1.1 request needs a Host header (RFC 9112 section 3.2)");
+        return;
     }
     if (ec == http::error::body_limit) {
         // Beast checks Content-Length against body_limit as soon as the headers are parsed:
@@ -110,6 +276,18 @@ void http_session<Protocol>::on_read_header(beast::error_code ec, std::size_t /*
         dispatch();
         return;
     }
+    // A body follows. Nothing of it is read (and no 100 Continue sent) before the route it is
+    // for is known to take it.
+    if (auto refused = handler_->screen(message)) {
+        route_ = std::string(refused->route);
+        send(std::move(refused->answer), true);
+        return;
+    }
+    if (const auto length = parser_->content_length(); length && !body_bytes_.grow(*length)) {
+        send_over_budget(*length);
+        return;
+    }
+    header_fields_ = static_cast<std::size_t>(std::distance(message.begin(), message.end()));
     if (beast::iequals(message[http::field::expect], "100-continue")) {
         // Beast never answers Expect itself; curl waits a second for it on larger bodies.
         continue_ = http::response<http::empty_body>{http::status::continue_, version_};
@@ -123,11 +301,34 @@ void http_session<Protocol>::on_read_header(beast::error_code ec, std::size_t /*
 }
 
 template <typename Protocol>
+void http_session<Protocol>::on_chunk_header(std::uint64_t size, std::string_view extensions,
+                                             beast::error_code& ec) {
+    if (extensions.size() > settings_->max_chunk_extension_bytes) {
+        body_refusal_ = body_refusal::chunk_extension;
+        ec = http::error::bad_chunk_extension;
+        return;
+    }
+    // A chunked body has no Content-Length: its bytes are taken from the budget chunk by chunk,
+    // each before it is read (Beast has checked it against body_limit already).
+    if (size != 0 && !body_bytes_.grow(size)) {
+        body_refusal_ = body_refusal::budget;
+        refused_chunk_bytes_ = size;
+        ec = http::error::bad_chunk;
+    }
+}
+
+template <typename Protocol>
 void http_session<Protocol>::on_continue_written(beast::error_code ec, std::size_t /*bytes*/) {
     if (ec) {
         return;
     }
     do_read_body();
+}
+
+template <typename Protocol>
+void http_session<Protocol>::send_malformed(std::string detail) {
+    log(serial_, detail);
+    send(problem_response(protocol::error_code::invalid_value, std::move(detail), version_), true);
 }
 
 template <typename Protocol>
@@ -137,6 +338,18 @@ void http_session<Protocol>::send_body_too_large() {
                               std::to_string(settings_->max_body_bytes),
                           version_),
          true);
+}
+
+template <typename Protocol>
+void http_session<Protocol>::send_over_budget(std::uint64_t asked) {
+    auto answer = problem_response(
+        protocol::error_code::queue_full,
+        "request bodies being received and held would pass max_inflight_body_bytes = " +
+            std::to_string(budget_->max_inflight_body_bytes()) + " with " + std::to_string(asked) +
+            " more bytes (" + std::to_string(budget_->inflight_body_bytes()) + " held now)",
+        version_);
+    answer.set(http::field::retry_after, "1");
+    send(std::move(answer), true);
 }
 
 template <typename Protocol>
@@ -153,7 +366,45 @@ void http_session<Protocol>::on_read_body(beast::error_code ec, std::size_t /*by
         send_body_too_large(); // a chunked body (no Content-Length) grew past the limit
         return;
     }
+    if (body_refusal_ == body_refusal::budget) {
+        send_over_budget(refused_chunk_bytes_);
+        return;
+    }
+    if (body_refusal_ == body_refusal::chunk_extension) {
+        send_malformed("a chunk extension is longer than " +
+                       std::to_string(settings_->max_chunk_extension_bytes) + " bytes");
+        return;
+    }
+    if (ec == http::error::buffer_overflow) {
+        // A chunk header line or the trailer section did not end within the read buffer.
+        send_malformed("a chunk header line or the trailer section is longer than " +
+                       std::to_string(buffer_.max_size()) + " bytes");
+        return;
+    }
+    if (client_went_away(ec)) {
+        log(serial_, "request body not received: " + ec.message());
+        return;
+    }
     if (ec) {
+        send_malformed("malformed request body: " + ec.message());
+        return;
+    }
+    // Beast adds a chunked body's trailer fields to the headers: they count against the same
+    // limit, as the field lines they are.
+    const auto& message = parser_->get();
+    std::size_t index = 0;
+    std::size_t trailer_bytes = 0;
+    for (const auto& field : message) {
+        if (index++ >= header_fields_) {
+            trailer_bytes += field.name_string().size() + field.value().size() + 4;
+        }
+    }
+    if (header_bytes_ + trailer_bytes > settings_->max_header_bytes) {
+        send(problem_response(protocol::error_code::too_large,
+                              "the request headers and trailers exceed the limit of " +
+                                  std::to_string(settings_->max_header_bytes) + " bytes",
+                              version_, http::status::request_header_fields_too_large),
+             true);
         return;
     }
     dispatch();
@@ -248,6 +499,9 @@ void http_session<Protocol>::send(response answer, bool close) {
 template <typename Protocol>
 void http_session<Protocol>::on_write(beast::error_code ec, std::size_t /*bytes*/) {
     held_.reset();
+    // The request is over: its body goes now, and its bytes back to the budget.
+    parser_.reset();
+    body_bytes_.release();
     if (ec) {
         return;
     }
@@ -265,7 +519,9 @@ void http_session<Protocol>::watch_for_disconnect(std::uint64_t serial,
         return;
     }
     on_gone_ = std::move(on_gone);
-    if (!watching_) {
+    // A pipelining client may have filled the read buffer already: the wait then goes on
+    // unwatched, bounded by the handler's deadline (as in on_watch).
+    if (!watching_ && buffer_.size() < settings_->max_header_bytes) {
         do_watch();
     }
 }

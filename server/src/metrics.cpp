@@ -131,6 +131,11 @@ void metrics_registry::count_result_cache(bool hit) {
     ++(hit ? result_cache_hits_ : result_cache_misses_);
 }
 
+void metrics_registry::add_connections(int change) {
+    const std::lock_guard lock(mutex_);
+    connections_ += change;
+}
+
 void metrics_registry::count_single_flight(bool joined) {
     std::lock_guard lock(mutex_);
     ++(joined ? flight_joins_ : flight_leads_);
@@ -216,6 +221,10 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                     "Time from a request's headers to its answer being queued for writing, in ms.",
                     request_);
 
+    write_header(out, "halfway_connections", "gauge",
+                 "Client connections being served (those refused past --max-connections not "
+                 "included).");
+    write_sample(out, "halfway_connections", "", std::to_string(connections_));
     write_header(out, "halfway_queue_depth", "gauge", "Jobs waiting in the queue.");
     write_sample(out, "halfway_queue_depth", "", std::to_string(gauges.queue_depth));
     write_header(out, "halfway_busy_workers", "gauge", "Render workers running a job.");

@@ -1,6 +1,7 @@
 # The daemon's parts that need neither a socket nor a GL context: job tickets, the queue, the
 # job store's retention, Accept negotiation, the canary's pixel check,
-# single flight, the result cache, the route table, the shared responses and static file paths.
+# single flight, the result cache, the route table and the shared responses, the request
+# screening before a body is read, static file paths and the transport's shared budget.
 halfway_add_gtest(server_test TIER unit
     SOURCES
         canary_check_test.cpp
@@ -9,10 +10,12 @@ halfway_add_gtest(server_test TIER unit
         job_store_test.cpp
         job_ticket_test.cpp
         render_flights_test.cpp
+        request_screening_test.cpp
         responses_test.cpp
         result_cache_test.cpp
         route_table_test.cpp
         static_files_test.cpp
+        transport_budget_test.cpp
     LIBS halfway::server)
 # route_table_test reads the embedded OpenAPI document (server/src/embedded.hpp).
 target_include_directories(server_test PRIVATE ${PROJECT_SOURCE_DIR}/server/src)

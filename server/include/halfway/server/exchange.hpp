@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -95,10 +96,23 @@ public:
     virtual std::string next_request_id() const = 0;
     // Whether the daemon is shutting down: every answer then ends its connection.
     virtual bool draining() const = 0;
+    // What screen() answers for a request whose headers it refuses: the answer, and the
+    // /metrics label it is counted under (a route pattern or "other").
+    struct refusal {
+        response answer;
+        std::string_view route;
+    };
+    // The headers of a request that has a body are in, the body is not: nullopt when the
+    // method and path name a route that takes this body, else the answer to give at once. The
+    // transport then answers without reading the body (and without 100 Continue) and closes.
+    virtual std::optional<refusal> screen(const http_request& headers) const = 0;
     // The request's headers and body are in: answer it, now or later, through `request`.
     virtual void handle(exchange_ptr request) const = 0;
     // An answer is about to be written: `route` is the label the handler gave (or "other").
     virtual void answered(std::string_view route, unsigned status, double ms) const = 0;
+    // The connections being served went up (+1, one admitted) or down (-1, one ended): the
+    // halfway_connections gauge. A connection refused past max_connections is never counted.
+    virtual void connections_changed(int change) const = 0;
 };
 
 } // namespace halfway::server

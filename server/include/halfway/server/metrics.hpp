@@ -78,6 +78,8 @@ public:
     // A /v1/render past the result cache: it joined an identical render in flight (hit) or
     // led its own (miss); render_flights.hpp.
     void count_single_flight(bool joined);
+    // A connection admitted (+1) or ended (-1): the halfway_connections gauge.
+    void add_connections(int change);
 
     // The whole exposition, for the gauges given.
     std::string exposition(const metrics_gauges& gauges) const;
@@ -115,6 +117,7 @@ private:
     std::uint64_t geometry_cache_hits_ = 0;
     std::uint64_t geometry_cache_misses_ = 0;
     std::uint64_t flight_leads_ = 0;
+    std::int64_t connections_ = 0;
     histogram queue_wait_;
     histogram render_;
     histogram encode_;

@@ -4,6 +4,7 @@
 #include <halfway/renderer/scene_renderer.hpp>
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -17,7 +18,12 @@ struct server_config {
     std::string egl_device = "auto";
     protocol::limits limits; // queue_capacity and max_body_bytes among them
 
-    std::uint32_t max_header_bytes = 16 * 1024;        // 431 past it
+    std::uint32_t max_header_bytes = 16 * 1024; // 431 past it
+    std::size_t max_connections = 1024;         // served at once; one more: 503 and closed
+    // Request body bytes being received or held by requests not yet answered (503 past it):
+    // eight bodies of the default max_body_bytes, so memory stays bounded whatever the number
+    // of connections, while scenes of a few KB never meet it.
+    std::uint64_t max_inflight_body_bytes = 256ull << 20;
     std::chrono::milliseconds header_timeout{10'000};  // first request: until its headers are in
     std::chrono::milliseconds idle_timeout{30'000};    // keep-alive: until the next headers are in
     std::chrono::milliseconds body_timeout{30'000};    // reading the body once headers are in
