@@ -12,6 +12,15 @@ else()
 endif()
 set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout})
 
+# The transport under pressure and against odd requests, over raw sockets: --max-connections,
+# descriptor exhaustion (no log flood, no spinning), the request-body byte budget with RSS
+# sampled, Host and obs-fold strictness, chunk extensions and trailers, screening before 100
+# Continue, and dotfiles of --static.
+add_test(NAME transport
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_transport.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(transport PROPERTIES LABELS integration TIMEOUT 300)
+
 # The render workers: a started render stopped within 100 ms of its client going away or its
 # deadline, the watchdog replacing a hung worker (and --abort-on-hang), injected faults failing
 # only their own job.
