@@ -29,6 +29,9 @@ constexpr std::array table{
     error_code_info{error_code::not_ready, "not_ready", "Not ready", 409},
     error_code_info{error_code::not_found, "not_found", "Not found", 404},
     error_code_info{error_code::render_failed, "render_failed", "Render failed", 500},
+    // The scene is valid but its predicted render cost (renderer/render_cost.hpp) is past
+    // halfwayd's --max-render-cost: 422, the request is understood and refused as it stands.
+    error_code_info{error_code::too_costly, "too_costly", "Too costly", 422},
 };
 
 constexpr bool table_follows_enum() {

@@ -1,5 +1,6 @@
 #include <halfway/server/app_state.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -32,8 +33,11 @@ app_state::app_state(server_config configuration)
             .bytes = config.limits.result_retention_bytes},
            metrics),
       results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
-      queue(config.limits.queue_capacity),
-      workers(queue, config.workers, worker_options_of(config), metrics) {
+      queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
+                              .cost_ms = config.max_queued_cost_ms,
+                              .bytes = config.max_queued_bytes}),
+      workers(queue, config.workers, worker_options_of(config), metrics),
+      parsers(std::max(1u, config.parse_threads)) {
     std::random_device entropy;
     char prefix[9];
     std::snprintf(prefix, sizeof prefix, "%08x", static_cast<unsigned>(entropy()));

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
@@ -170,6 +171,9 @@ std::vector<option> make_options() {
          "bytes of uploaded geometry each worker keeps by mesh, drawn again without building or "
          "uploading it (0: no cache)",
          &server::server_config::geometry_cache_bytes},
+        {"max-queued-bytes",
+         "request bytes of the scenes waiting in the render queue (503 queue_full past it)",
+         &server::server_config::max_queued_bytes},
     };
     for (const auto& [name, description, field] : budgets) {
         options.push_back({name, description, std::to_string(defaults.*field),
@@ -177,6 +181,26 @@ std::vector<option> make_options() {
                                return parse_number(v, c.*field, std::uint64_t{0});
                            }});
     }
+    using cost = double server::server_config::*;
+    const std::tuple<const char*, const char*, cost> costs[] = {
+        {"max-render-cost-ms",
+         "a scene predicted to cost more milliseconds of one worker is refused (422 too_costly)",
+         &server::server_config::max_render_cost_ms},
+        {"max-queued-cost-ms",
+         "predicted milliseconds of work waiting in the render queue (503 queue_full past it)",
+         &server::server_config::max_queued_cost_ms},
+    };
+    for (const auto& [name, description, field] : costs) {
+        options.push_back({name, description, std::to_string(std::lround(defaults.*field)),
+                           [field](server::server_config& c, std::string_view v) {
+                               return parse_number(v, c.*field, 1.0);
+                           }});
+    }
+    options.push_back(
+        {"parse-threads", "threads that parse, validate and hash scenes off the I/O thread",
+         std::to_string(defaults.parse_threads), [](server::server_config& c, std::string_view v) {
+             return parse_number(v, c.parse_threads, 1u);
+         }});
     using counter = std::uint32_t server::server_config::*;
     const std::tuple<const char*, const char*, counter> faults[] = {
         {"inject-context-loss-every",

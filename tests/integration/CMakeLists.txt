@@ -21,6 +21,13 @@ add_test(NAME transport
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(transport PROPERTIES LABELS integration TIMEOUT 300)
 
+# Admission: the cost model's refusal (422 too_costly), the queue's cost and byte bounds, and
+# /healthz during 8 concurrent 30 MiB uploads (parsing off the I/O thread).
+add_test(NAME admission
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_admission.py
+                 $<TARGET_FILE:halfwayd> $<TARGET_FILE:halfway>)
+set_tests_properties(admission PROPERTIES LABELS integration TIMEOUT 600)
+
 # The render workers: a started render stopped within 100 ms of its client going away or its
 # deadline, the watchdog replacing a hung worker (and --abort-on-hang), injected faults failing
 # only their own job.

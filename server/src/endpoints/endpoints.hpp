@@ -8,6 +8,8 @@
 #include <halfway/server/route_table.hpp>
 
 #include <chrono>
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -23,9 +25,15 @@ struct render_request {
     renderer::image_format format = renderer::image_format::png;
     std::string etag;
     std::chrono::milliseconds deadline{0};
+    double cost_ms = 0;      // predicted, renderer::estimate_render_ms
+    std::uint64_t bytes = 0; // of the request body
 };
-// The checked request, or nullopt when a check failed and `request` has been answered.
-std::optional<render_request> accept_render_request(app_state& state, const exchange& request);
+using accepted_handler = std::function<void(render_request)>;
+// Checks the headers at once; then parses, validates, hashes and prices the scene on the
+// parse pool (never on the I/O thread) and runs `on_accepted` on the exchange's strand. When a
+// check fails the request has been answered and `on_accepted` never runs.
+void accept_render_request(const state_ptr& state, const exchange_ptr& request,
+                           accepted_handler on_accepted);
 
 // render_endpoint.cpp: POST /v1/render.
 void render(const state_ptr& state, const exchange_ptr& request);

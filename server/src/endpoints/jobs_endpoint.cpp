@@ -23,43 +23,43 @@ response no_such_job(std::string_view id, unsigned version) {
 } // namespace
 
 void post_job(const state_ptr& state, const exchange_ptr& request) {
-    auto accepted = accept_render_request(*state, *request);
-    if (!accepted) {
-        return;
-    }
-    const auto now = std::chrono::steady_clock::now();
-    auto ticket = std::make_shared<job_ticket>(now + accepted->deadline);
-    const std::string id =
-        state->jobs.add(ticket, accepted->format, std::move(accepted->etag), now);
-    render_job job;
-    job.scene = std::move(accepted->scene);
-    job.format = accepted->format;
-    job.enqueued = now;
-    job.ticket = std::move(ticket);
-    // On the worker thread, straight into the (thread-safe) store. The token keeps the drain
-    // waiting for the job for as long as the job exists, queued or running.
-    job.complete =
-        [jobs = &state->jobs, id,
-         token = std::make_shared<in_flight_token>(state->renders_in_flight)](job_outcome outcome) {
+    accept_render_request(state, request, [state, request](render_request accepted) {
+        const auto now = std::chrono::steady_clock::now();
+        auto ticket = std::make_shared<job_ticket>(now + accepted.deadline);
+        const std::string id =
+            state->jobs.add(ticket, accepted.format, std::move(accepted.etag), now);
+        render_job job;
+        job.scene = std::move(accepted.scene);
+        job.format = accepted.format;
+        job.enqueued = now;
+        job.cost_ms = accepted.cost_ms;
+        job.bytes = accepted.bytes;
+        job.ticket = std::move(ticket);
+        // On the worker thread, straight into the (thread-safe) store. The token keeps the drain
+        // waiting for the job for as long as the job exists, queued or running.
+        job.complete = [jobs = &state->jobs, id,
+                        token = std::make_shared<in_flight_token>(state->renders_in_flight)](
+                           job_outcome outcome) {
             jobs->finish(id, std::move(outcome), std::chrono::steady_clock::now());
         };
-    if (state->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
-        state->jobs.forget(id);
-        state->metrics.count_rejected();
-        request->respond(queue_refused_response(state->draining.load(), state->queue.capacity(),
-                                                request->version()),
-                         state->draining.load());
-        return;
-    }
-    const std::string location = location_of(id);
-    auto answer = json_response(http::status::accepted,
-                                {{"id", id},
-                                 {"status", "queued"},
-                                 {"href", location},
-                                 {"image", location + std::string(image_suffix)}},
-                                request->version());
-    answer.set(http::field::location, location);
-    request->respond(std::move(answer));
+        if (state->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
+            state->jobs.forget(id);
+            state->metrics.count_rejected();
+            request->respond(queue_refused_response(state->draining.load(), state->queue.capacity(),
+                                                    request->version()),
+                             state->draining.load());
+            return;
+        }
+        const std::string location = location_of(id);
+        auto answer = json_response(http::status::accepted,
+                                    {{"id", id},
+                                     {"status", "queued"},
+                                     {"href", location},
+                                     {"image", location + std::string(image_suffix)}},
+                                    request->version());
+        answer.set(http::field::location, location);
+        request->respond(std::move(answer));
+    });
 }
 
 void job(const state_ptr& state, const exchange_ptr& request, std::string_view id) {

@@ -76,6 +76,8 @@ private:
         scene_.reset();
         job.format = format_;
         job.enqueued = std::chrono::steady_clock::now();
+        job.cost_ms = cost_ms_;
+        job.bytes = bytes_;
         job.ticket = ticket;
         job.complete = [weak = weak_from_this(), executor, ticket, etag = etag_,
                         lead = std::move(shared_lead),
@@ -160,11 +162,15 @@ private:
     // End of stream or a reset while waiting: the job is cancelled unless it already ended.
     // A follower's ticket was never a job: nothing to count, and its leader flies on.
     void on_client_gone() {
-        if (ticket_ && ticket_->try_finish(job_phase::cancelled) && !following_) {
+        const bool cancelled = ticket_ && ticket_->try_finish(job_phase::cancelled);
+        if (cancelled && !following_) {
             state_->metrics.count_cancelled(metrics_registry::cancel_reason::disconnect);
             give_up_lead();
         }
-        request_->log("client went away: job cancelled");
+        // The job may have ended a moment before: then it counts as done, and only the
+        // answer is lost.
+        request_->log(cancelled ? "client went away: job cancelled"
+                                : "client went away: its answer is dropped");
         ticket_.reset();
         scene_.reset();
         timer_.cancel();
@@ -203,6 +209,8 @@ private:
     std::string etag_;
     renderer::image_format format_;
     std::chrono::milliseconds deadline_;
+    double cost_ms_;
+    std::uint64_t bytes_;
     // The scene until it is queued; a follower keeps it in case the leader's job ends without
     // an outcome to share.
     std::optional<protocol::scene> scene_;
@@ -217,31 +225,31 @@ private:
 } // namespace
 
 void render(const state_ptr& state, const exchange_ptr& request) {
-    auto accepted = accept_render_request(*state, *request);
-    if (!accepted) {
-        return;
-    }
-    const auto version = request->version();
-    if (const auto tags = request->message()[http::field::if_none_match];
-        !tags.empty() && if_none_match_matches(tags, accepted->etag)) {
-        request->respond(not_modified_response(accepted->etag, version));
-        return;
-    }
-    // The same ETag means the same bytes (docs/protocol.md section 8): answer from the cache.
-    if (const auto hit = state->results.find(accepted->etag)) {
-        state->metrics.count_result_cache(true);
-        auto answer = image_response({.bytes = *hit->image,
-                                      .format = accepted->format,
-                                      .etag = accepted->etag,
-                                      .timing = server_timing({{"cache", request->elapsed_ms()}}),
-                                      .tessellation = hit->tessellation},
-                                     version);
-        answer.set(cache_header, "hit");
-        request->respond(std::move(answer));
-        return;
-    }
-    state->metrics.count_result_cache(false);
-    std::make_shared<render_call>(state, request, std::move(*accepted))->start();
+    accept_render_request(state, request, [state, request](render_request accepted) {
+        const auto version = request->version();
+        if (const auto tags = request->message()[http::field::if_none_match];
+            !tags.empty() && if_none_match_matches(tags, accepted.etag)) {
+            request->respond(not_modified_response(accepted.etag, version));
+            return;
+        }
+        // The same ETag means the same bytes (docs/protocol.md section 8): answer from the
+        // cache.
+        if (const auto hit = state->results.find(accepted.etag)) {
+            state->metrics.count_result_cache(true);
+            auto answer =
+                image_response({.bytes = *hit->image,
+                                .format = accepted.format,
+                                .etag = accepted.etag,
+                                .timing = server_timing({{"cache", request->elapsed_ms()}}),
+                                .tessellation = hit->tessellation},
+                               version);
+            answer.set(cache_header, "hit");
+            request->respond(std::move(answer));
+            return;
+        }
+        state->metrics.count_result_cache(false);
+        std::make_shared<render_call>(state, request, std::move(accepted))->start();
+    });
 }
 
 } // namespace halfway::server::endpoints

@@ -5,53 +5,121 @@
 #include <halfway/server/http_negotiation.hpp>
 #include <halfway/server/responses.hpp>
 
+#include <cmath>
+#include <exception>
+
 namespace halfway::server::endpoints {
 
-std::optional<render_request> accept_render_request(app_state& state, const exchange& request) {
-    const auto& message = request.message();
+namespace {
+
+// What the parse pool hands back to the strand: the accepted request or the answer refusing it.
+struct parse_result {
+    std::optional<render_request> accepted;
+    std::optional<response> refusal;
+};
+
+parse_result parse_and_price(app_state& state, const exchange& request,
+                             renderer::image_format format, std::chrono::milliseconds deadline) {
     const auto version = request.version();
+    const auto& body = request.message().body();
+    auto parsed = protocol::parse_scene(body, state.config.limits, &state.meshes);
+    if (!parsed.value) {
+        return {.accepted = std::nullopt, .refusal = problem_response(parsed.faults, version)};
+    }
+    const double cost = renderer::estimate_render_ms(*parsed.value, format, state.cost_model);
+    if (cost > state.config.max_render_cost_ms) {
+        const protocol::fault fault{
+            protocol::error_code::too_costly, std::string(),
+            "the scene is predicted to cost " + std::to_string(std::lround(cost)) +
+                " ms of one worker, past max_render_cost_ms = " +
+                std::to_string(std::lround(state.config.max_render_cost_ms)) +
+                " (fewer pixels, samples, triangles or lights cost less; /v1/info has the model)"};
+        return {.accepted = std::nullopt,
+                .refusal = problem_response(std::span(&fault, 1), version)};
+    }
+    render_request accepted;
+    accepted.etag =
+        make_etag(protocol::content_hash(*parsed.value), format, app_state::renderer_version());
+    accepted.scene = std::move(*parsed.value);
+    accepted.format = format;
+    accepted.deadline = deadline;
+    accepted.cost_ms = cost;
+    accepted.bytes = body.size();
+    return {.accepted = std::move(accepted), .refusal = std::nullopt};
+}
+
+} // namespace
+
+void accept_render_request(const state_ptr& state, const exchange_ptr& request,
+                           accepted_handler on_accepted) {
+    const auto& message = request->message();
+    const auto version = request->version();
     if (!is_json_media_type(message[http::field::content_type])) {
-        request.respond(problem_response(protocol::error_code::unsupported_media_type,
-                                         "a scene is sent as Content-Type: application/json",
-                                         version));
-        return std::nullopt;
+        request->respond(problem_response(protocol::error_code::unsupported_media_type,
+                                          "a scene is sent as Content-Type: application/json",
+                                          version));
+        return;
     }
     const auto format = negotiate_format(message[http::field::accept]);
     if (!format) {
-        request.respond(
+        request->respond(
             problem_response(protocol::error_code::not_acceptable,
                              "supported media types: image/png, image/x-exr, image/tiff", version));
-        return std::nullopt;
+        return;
     }
-    const std::uint32_t deadline_limit = state.config.limits.deadline_ms;
+    const std::uint32_t deadline_limit = state->config.limits.deadline_ms;
     std::uint32_t deadline_ms = deadline_limit;
     if (const auto text = message[deadline_header]; !text.empty()) {
         const auto asked = parse_deadline_ms(text, deadline_limit);
         if (!asked) {
-            request.respond(
+            request->respond(
                 problem_response(protocol::error_code::invalid_value,
                                  std::string(deadline_header) +
                                      " must be a whole number of milliseconds from 1 to " +
                                      std::to_string(deadline_limit) + " (deadline_ms), got '" +
                                      std::string(text.substr(0, 64)) + "'",
                                  version));
-            return std::nullopt;
+            return;
         }
         deadline_ms = *asked;
     }
-    // Validated before anything is queued: a worker only sees good scenes.
-    auto parsed = protocol::parse_scene(message.body(), state.config.limits, &state.meshes);
-    if (!parsed.value) {
-        request.respond(problem_response(parsed.faults, version));
-        return std::nullopt;
+    // The parsers' backlog is bounded like the render queue: a scene waiting to be parsed is a
+    // job about to wait for a worker.
+    if (state->parses_pending.load() >= state->queue.capacity()) {
+        state->metrics.count_rejected();
+        auto answer = problem_response(protocol::error_code::queue_full,
+                                       "too many scenes waiting to be parsed (" +
+                                           std::to_string(state->queue.capacity()) + ")",
+                                       version);
+        answer.set(http::field::retry_after, "1");
+        request->respond(std::move(answer));
+        return;
     }
-    render_request accepted;
-    accepted.etag =
-        make_etag(protocol::content_hash(*parsed.value), *format, app_state::renderer_version());
-    accepted.scene = std::move(*parsed.value);
-    accepted.format = *format;
-    accepted.deadline = std::chrono::milliseconds(deadline_ms);
-    return accepted;
+    auto pending = std::make_shared<in_flight_token>(state->parses_pending);
+    net::post(state->parsers,
+              [state, request, format = *format, deadline = std::chrono::milliseconds(deadline_ms),
+               pending = std::move(pending), on_accepted = std::move(on_accepted)]() mutable {
+                  parse_result result;
+                  try {
+                      result = parse_and_price(*state, *request, format, deadline);
+                  } catch (const std::exception& error) {
+                      // std::bad_alloc on a huge body and the like: this request fails, nobody
+                      // else.
+                      result.refusal = problem_response(
+                          protocol::error_code::render_failed,
+                          std::string("the scene could not be parsed: ") + error.what(),
+                          request->version());
+                  }
+                  pending.reset();
+                  net::post(request->executor(), [request, result = std::move(result),
+                                                  on_accepted = std::move(on_accepted)]() mutable {
+                      if (result.refusal) {
+                          request->respond(std::move(*result.refusal));
+                          return;
+                      }
+                      on_accepted(std::move(*result.accepted));
+                  });
+              });
 }
 
 } // namespace halfway::server::endpoints

@@ -76,5 +76,51 @@ TEST(JobQueue, CloseWakesAWaitingWorker) {
     EXPECT_TRUE(result.closed);
 }
 
+render_job costing(double cost_ms, std::uint64_t bytes,
+                   std::shared_ptr<job_ticket> ticket = nullptr) {
+    auto job = make_job(std::move(ticket));
+    job.cost_ms = cost_ms;
+    job.bytes = bytes;
+    return job;
+}
+
+TEST(JobQueue, RefusesPastItsPredictedWork) {
+    job_queue queue({.jobs = 10, .cost_ms = 100});
+    EXPECT_EQ(queue.try_push(costing(60, 0)), job_queue::push_result::queued);
+    EXPECT_EQ(queue.try_push(costing(50, 0)), job_queue::push_result::full);
+    EXPECT_EQ(queue.try_push(costing(40, 0)), job_queue::push_result::queued);
+    EXPECT_DOUBLE_EQ(queue.queued_cost_ms(), 100);
+    ASSERT_TRUE(queue.pop(std::chrono::steady_clock::now()).job);
+    EXPECT_DOUBLE_EQ(queue.queued_cost_ms(), 40);
+    EXPECT_EQ(queue.try_push(costing(50, 0)), job_queue::push_result::queued);
+}
+
+TEST(JobQueue, RefusesPastItsBytes) {
+    job_queue queue({.jobs = 10, .bytes = 1000});
+    EXPECT_EQ(queue.try_push(costing(0, 600)), job_queue::push_result::queued);
+    EXPECT_EQ(queue.try_push(costing(0, 500)), job_queue::push_result::full);
+    EXPECT_EQ(queue.queued_bytes(), 600U);
+}
+
+// Admission already refused what no worker should take; a job past the queue's whole cost
+// budget still runs when nothing waits, or it could never run at all.
+TEST(JobQueue, AdmitsOneJobToAnEmptyQueueWhateverItCosts) {
+    job_queue queue({.jobs = 10, .cost_ms = 1, .bytes = 1});
+    EXPECT_EQ(queue.try_push(costing(1e6, 1 << 20)), job_queue::push_result::queued);
+    EXPECT_EQ(queue.try_push(costing(0.5, 0)), job_queue::push_result::full);
+}
+
+TEST(JobQueue, AnEndedJobGivesBackItsCostAndBytes) {
+    job_queue queue({.jobs = 10, .cost_ms = 100, .bytes = 100});
+    auto ticket =
+        std::make_shared<job_ticket>(std::chrono::steady_clock::now() + std::chrono::hours(1));
+    ASSERT_EQ(queue.try_push(costing(90, 90, ticket)), job_queue::push_result::queued);
+    ASSERT_EQ(queue.try_push(costing(20, 20)), job_queue::push_result::full);
+    ASSERT_TRUE(ticket->try_finish(job_phase::cancelled));
+    EXPECT_EQ(queue.try_push(costing(20, 20)), job_queue::push_result::queued);
+    EXPECT_DOUBLE_EQ(queue.queued_cost_ms(), 20);
+    EXPECT_EQ(queue.queued_bytes(), 20U);
+}
+
 } // namespace
 } // namespace halfway::server

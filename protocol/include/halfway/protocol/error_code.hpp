@@ -26,6 +26,7 @@ enum class error_code {
     not_ready,
     not_found,
     render_failed,
+    too_costly,
 };
 
 struct error_code_info {

@@ -1,9 +1,11 @@
 #pragma once
 
 #include <halfway/protocol/mesh_cache.hpp>
+#include <halfway/renderer/render_cost.hpp>
 #include <halfway/server/job_queue.hpp>
 #include <halfway/server/job_store.hpp>
 #include <halfway/server/metrics.hpp>
+#include <halfway/server/net.hpp>
 #include <halfway/server/render_flights.hpp>
 #include <halfway/server/result_cache.hpp>
 #include <halfway/server/server_config.hpp>
@@ -45,8 +47,15 @@ public:
     protocol::mesh_cache meshes;
     // Identical /v1/render scenes in flight at once, rendered once; thread-safe.
     render_flights flights;
+    // What admission predicts a scene costs (renderer/render_cost.hpp): the fitted defaults.
+    const renderer::render_cost_model cost_model;
     job_queue queue;
     worker_pool workers;
+    // Parses, validates and hashes request bodies off the I/O thread (config.parse_threads).
+    // Last, so destroyed first: its threads are joined while everything they use still lives.
+    net::thread_pool parsers;
+    // Bodies handed to the parsers and not yet parsed; at most queue_capacity wait.
+    std::atomic<std::size_t> parses_pending{0};
 
     // Set on the first SIGTERM / SIGINT: /readyz answers 503, answers carry Connection: close.
     std::atomic<bool> draining{false};

@@ -6,6 +6,7 @@
 #include <halfway/server/job_ticket.hpp>
 
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -39,6 +40,10 @@ struct render_job {
     protocol::scene scene;
     renderer::image_format format = renderer::image_format::png;
     std::chrono::steady_clock::time_point enqueued;
+    // What the job charges the queue while it waits (job_queue): its predicted render time
+    // (renderer::estimate_render_ms) and the request bytes it was parsed from.
+    double cost_ms = 0;
+    std::uint64_t bytes = 0;
     // Shared with whoever waits for the job (a session, the job store): how it ends is decided
     // there (job_ticket.hpp). Never null.
     std::shared_ptr<job_ticket> ticket;

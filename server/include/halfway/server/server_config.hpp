@@ -24,6 +24,16 @@ struct server_config {
     // eight bodies of the default max_body_bytes, so memory stays bounded whatever the number
     // of connections, while scenes of a few KB never meet it.
     std::uint64_t max_inflight_body_bytes = 256ull << 20;
+    // Admission (docs/daemon.md): a scene predicted to cost more than this many milliseconds of
+    // one worker (renderer/render_cost.hpp) is refused with 422 too_costly.
+    double max_render_cost_ms = 2000;
+    // The queue's bounds beyond its job count: the predicted work waiting (two workers' full
+    // default deadline: work past it would miss its deadline anyway) and the request bytes of
+    // the scenes waiting.
+    double max_queued_cost_ms = 60'000;
+    std::uint64_t max_queued_bytes = 256ull << 20;
+    // Threads that parse, validate and hash request bodies, off the I/O thread.
+    unsigned parse_threads = 2;
     std::chrono::milliseconds header_timeout{10'000};  // first request: until its headers are in
     std::chrono::milliseconds idle_timeout{30'000};    // keep-alive: until the next headers are in
     std::chrono::milliseconds body_timeout{30'000};    // reading the body once headers are in
