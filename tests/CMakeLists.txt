@@ -28,6 +28,13 @@ add_test(NAME scene_schema_agreement
                  $<TARGET_FILE:halfway>)
 set_tests_properties(scene_schema_agreement PROPERTIES LABELS unit TIMEOUT 300)
 
+# The wire contract is docs/protocol.md: no tracked file refers to its old home outside the
+# repository, and every "docs/protocol.md section N" citation names a section it has.
+add_test(NAME docs_citations
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_docs.py
+                 ${CMAKE_CURRENT_SOURCE_DIR}/..)
+set_tests_properties(docs_citations PROPERTIES LABELS unit TIMEOUT 60)
+
 # The command-line tool as a person uses it: files, stdin, exit codes, problem documents.
 add_test(NAME cli COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_cli.py
                           $<TARGET_FILE:halfway>)

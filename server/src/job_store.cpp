@@ -128,6 +128,25 @@ void job_store::finish(const std::string& id, job_outcome outcome, clock::time_p
     end(entry, final_phase, now);
 }
 
+std::size_t job_store::cancel_queued(clock::time_point now) {
+    const std::lock_guard lock(mutex_);
+    std::size_t cancelled = 0;
+    for (auto entry = records_.begin(); entry != records_.end(); ++entry) {
+        record& job = entry->second;
+        // try_finish from queued only: a job a worker has started finishes within the drain.
+        if (is_final(job.phase) || job.ticket->phase() != job_phase::queued ||
+            !job.ticket->try_finish(job_phase::cancelled)) {
+            continue;
+        }
+        metrics_.count_cancelled(metrics_registry::cancel_reason::shutdown);
+        job.outcome = job_outcome{};
+        job.outcome->detail = "cancelled: the daemon shut down before a worker took the job";
+        end(entry, job_phase::cancelled, now);
+        ++cancelled;
+    }
+    return cancelled;
+}
+
 std::optional<job_store::job_view> job_store::find(const std::string& id, clock::time_point now) {
     const std::lock_guard lock(mutex_);
     expire(now);

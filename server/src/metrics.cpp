@@ -98,7 +98,17 @@ void metrics_registry::count_deadline_exceeded() {
 
 void metrics_registry::count_cancelled(cancel_reason reason) {
     const std::lock_guard lock(mutex_);
-    ++(reason == cancel_reason::disconnect ? jobs_cancelled_disconnect_ : jobs_cancelled_deleted_);
+    switch (reason) {
+    case cancel_reason::disconnect:
+        ++jobs_cancelled_disconnect_;
+        break;
+    case cancel_reason::deleted:
+        ++jobs_cancelled_deleted_;
+        break;
+    case cancel_reason::shutdown:
+        ++jobs_cancelled_shutdown_;
+        break;
+    }
 }
 
 void metrics_registry::count_worker_restart() {
@@ -175,16 +185,20 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_jobs_total", "status=\"failed\"", std::to_string(jobs_failed_));
     write_sample(out, "halfway_jobs_total", "status=\"rejected\"", std::to_string(jobs_rejected_));
     write_sample(out, "halfway_jobs_total", "status=\"cancelled\"",
-                 std::to_string(jobs_cancelled_disconnect_ + jobs_cancelled_deleted_));
+                 std::to_string(jobs_cancelled_disconnect_ + jobs_cancelled_deleted_ +
+                                jobs_cancelled_shutdown_));
     write_sample(out, "halfway_jobs_total", "status=\"deadline_exceeded\"",
                  std::to_string(jobs_deadline_exceeded_));
     write_header(out, "halfway_jobs_cancelled_total", "counter",
                  "Jobs cancelled while queued or running, by why: disconnect (a /v1/render "
-                 "client went away), delete (DELETE /v1/jobs/{id}).");
+                 "client went away), delete (DELETE /v1/jobs/{id}), shutdown (a queued "
+                 "/v1/jobs job when SIGTERM came).");
     write_sample(out, "halfway_jobs_cancelled_total", "reason=\"disconnect\"",
                  std::to_string(jobs_cancelled_disconnect_));
     write_sample(out, "halfway_jobs_cancelled_total", "reason=\"delete\"",
                  std::to_string(jobs_cancelled_deleted_));
+    write_sample(out, "halfway_jobs_cancelled_total", "reason=\"shutdown\"",
+                 std::to_string(jobs_cancelled_shutdown_));
     write_header(out, "halfway_worker_restarts_total", "counter",
                  "Render workers whose GL context was destroyed and created anew (context "
                  "lost, failed canary).");

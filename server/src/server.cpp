@@ -85,6 +85,11 @@ int run_server(const server_config& config, std::ostream& announce) {
         state->draining = true;
         accepting->stop();
         state->queue.close();
+        // Queued /v1/jobs jobs have nobody waiting on the answer: cancelled, not rendered. A
+        // /v1/render client still waits, and running jobs finish within the drain time.
+        if (const auto cancelled = state->jobs.cancel_queued(std::chrono::steady_clock::now())) {
+            std::cerr << "halfwayd: cancelled " << cancelled << " queued job(s)\n";
+        }
         // A second signal means now.
         signals.async_wait([](beast::error_code second_ec, int) {
             if (!second_ec) {
@@ -103,6 +108,9 @@ int run_server(const server_config& config, std::ostream& announce) {
     announce << "listening on http://" << address << ":" << endpoint.port() << std::endl;
 
     context.run();
+    // A parse still running posts its outcome to the context, which must still exist then.
+    state->parsers.stop();
+    state->parsers.join();
 
     if (timed_out) {
         // A job is still running on a worker; joining it could wait forever.

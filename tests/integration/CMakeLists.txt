@@ -35,3 +35,9 @@ add_test(NAME workers
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_workers.py
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(workers PROPERTIES LABELS integration TIMEOUT 300)
+
+# SIGTERM: queued asynchronous jobs are cancelled, the running one finishes, exit 0.
+add_test(NAME shutdown
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_shutdown.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(shutdown PROPERTIES LABELS integration TIMEOUT 300)

@@ -24,7 +24,8 @@ class render_call : public std::enable_shared_from_this<render_call> {
 public:
     render_call(state_ptr state, exchange_ptr request, render_request accepted)
         : state_(std::move(state)), request_(std::move(request)), etag_(std::move(accepted.etag)),
-          format_(accepted.format), deadline_(accepted.deadline), scene_(std::move(accepted.scene)),
+          format_(accepted.format), deadline_(accepted.deadline), cost_ms_(accepted.cost_ms),
+          bytes_(accepted.bytes), scene_(std::move(accepted.scene)),
           ticket_(std::make_shared<job_ticket>(std::chrono::steady_clock::now() + deadline_)),
           timer_(request_->executor()) {}
 

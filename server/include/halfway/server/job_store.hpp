@@ -75,6 +75,9 @@ public:
     // DELETE: a queued or running job is cancelled (its record stays, status `cancelled`, and
     // a running job's result is discarded when it comes); an ended job is removed.
     delete_result remove(const std::string& id, clock::time_point now);
+    // Shutdown: every job no worker has taken yet is cancelled (status `cancelled`, with a
+    // detail that says why) rather than rendered for nobody. Returns how many.
+    std::size_t cancel_queued(clock::time_point now);
 
     // Bytes charged by ended jobs (the halfway_result_store_bytes gauge).
     std::uint64_t bytes(clock::time_point now);

@@ -38,7 +38,7 @@ struct metrics_gauges {
 // always equals its _count, and jobs_total{done} always equals render_ms's _count.
 class metrics_registry {
 public:
-    enum class cancel_reason { disconnect, deleted };
+    enum class cancel_reason { disconnect, deleted, shutdown };
     // Where in a worker's handling of a job an exception was caught (worker_pool.hpp).
     enum class fault_stage { render, encode, complete };
 
@@ -102,6 +102,7 @@ private:
     std::uint64_t jobs_rejected_ = 0;
     std::uint64_t jobs_cancelled_disconnect_ = 0;
     std::uint64_t jobs_cancelled_deleted_ = 0;
+    std::uint64_t jobs_cancelled_shutdown_ = 0;
     std::uint64_t jobs_deadline_exceeded_ = 0;
     std::uint64_t worker_restarts_ = 0;
     std::uint64_t worker_hangs_ = 0;
