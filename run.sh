@@ -113,6 +113,11 @@ test)
     # libFuzzer on each target's committed corpus, for a bounded time (tests/fuzz/fuzz.sh).
     log "fuzzing each target for 45 s"
     tests/fuzz/fuzz.sh 45
+    # A 2-minute mixed workload against one daemon: RSS, descriptors and threads flat, every
+    # status expected, every job accounted for (bench/soak; its checks proved by --self-test).
+    log "soak: 2 minutes of mixed traffic"
+    /usr/bin/python3 bench/soak --self-test
+    /usr/bin/python3 bench/soak build/server/halfwayd --seconds 120
     ;;
 *)
     echo "usage: $0 serve|test" >&2
