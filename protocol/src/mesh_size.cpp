@@ -51,7 +51,7 @@ std::optional<mesh_size> make(checked vertices, checked triangles) {
 }
 
 // (stacks + 1) x (slices + 1): a grid with the seam column duplicated, as the sphere of
-// protocol.md section 2 defines it; the same layout serves cylinder, cone and torus sides.
+// docs/protocol.md section 2 defines it; the same layout serves cylinder, cone and torus sides.
 checked grid_vertices(std::uint64_t slices, std::uint64_t stacks) {
     return (n(stacks) + n(1)) * (n(slices) + n(1));
 }

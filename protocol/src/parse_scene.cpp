@@ -681,7 +681,8 @@ std::optional<light> scene_reader::read_light(const json& value) {
         return std::nullopt;
     }
     if (result.is_directional()) {
-        result.attenuation = {1, 0, 0}; // protocol.md: attenuation applies to point lights only
+        // docs/protocol.md section 2: attenuation applies to point lights only.
+        result.attenuation = {1, 0, 0};
     }
     return result;
 }

@@ -67,9 +67,9 @@ std::vector<eye_light> lights_in_eye_space(const protocol::scene& scene, const g
     return out;
 }
 
-// Protocol section 3 at an eye-space point, RGB clamped to [0, 1] (what an 8-bit image shows).
-// `off`: for light k, bit 2k drops its specular term and bit 2k+1 the whole light, as on the
-// far side of its N.L switch or of its spot's cone edge (regime_of).
+// docs/protocol.md section 3 at an eye-space point, RGB clamped to [0, 1] (what an 8-bit image
+// shows). `off`: for light k, bit 2k drops its specular term and bit 2k+1 the whole light, as on
+// the far side of its N.L switch or of its spot's cone edge (regime_of).
 glm::dvec3 shade(const protocol::scene& scene, const std::vector<eye_light>& lights,
                  const protocol::material& m, glm::dvec3 p, glm::dvec3 n, std::uint32_t off = 0) {
     glm::dvec3 colour = glm::dvec3(m.emission) + glm::dvec3(scene.ambient) * glm::dvec3(m.ambient);

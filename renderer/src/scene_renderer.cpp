@@ -132,7 +132,7 @@ shader_variant variant_of(const protocol::scene& scene, const std::vector<eye_li
 }
 
 // An object's geometry on the GPU, re-centred on its bounding box so that coordinates far
-// from the origin keep their precision when they become floats (protocol section 4).
+// from the origin keep their precision when they become floats (docs/protocol.md section 4).
 struct uploaded_mesh {
     gl_buffer vertices;
     gl_buffer indices;
@@ -376,7 +376,7 @@ std::optional<render_target> make_target(const render_target::shape& key, std::s
 }
 
 std::uint8_t quantize(float c) {
-    // protocol section 8: round(clamp(c, 0, 1) * 255), halves rounding up.
+    // docs/protocol.md section 8: round(clamp(c, 0, 1) * 255), halves rounding up.
     const float clamped = std::clamp(c, 0.0f, 1.0f);
     return static_cast<std::uint8_t>(std::floor(clamped * 255.0f + 0.5f));
 }
@@ -641,7 +641,7 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         glUseProgram(id);
         glBindVertexArray(vertex_layout.id());
         // Opaque objects first in scene order, then the translucent ones back to front by
-        // the eye-space depth of their box centre (protocol section 2).
+        // the eye-space depth of their box centre (docs/protocol.md section 2).
         // Shared: an entry the cache evicts while this render is under way stays alive for it.
         std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
         meshes.reserve(scene.objects.size());

@@ -1,6 +1,6 @@
 #pragma once
 
-// The scene of protocol.md section 2 as plain values: no GL, no I/O. A `scene` returned by
+// The scene of docs/protocol.md section 2 as plain values: no GL, no I/O. A `scene` returned by
 // parse_scene() is complete and valid: defaults are filled in, material names are resolved
 // into each object, transforms are composed into one matrix, and every semantic rule and
 // limit has been checked. Later layers never re-validate it.

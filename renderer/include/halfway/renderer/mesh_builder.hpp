@@ -1,7 +1,8 @@
 #pragma once
 
 // Triangles for any mesh of a scene: the primitives of primitives.hpp, and explicit meshes
-// with their faces triangulated and their normals taken or computed per protocol.md section 4.
+// with their faces triangulated (docs/protocol.md section 2) and their normals taken or computed
+// per docs/protocol.md section 4.
 
 #include <halfway/protocol/scene.hpp>
 #include <halfway/renderer/cancellation.hpp>

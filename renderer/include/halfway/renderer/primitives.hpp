@@ -4,7 +4,7 @@
 // counts protocol::drawn_size() reports (a test holds them to it), exact analytic normals, and
 // triangles wound counter-clockwise seen from outside.
 //
-// All angles around the y axis use the sphere's convention of protocol.md section 2: the
+// All angles around the y axis use the sphere's convention of docs/protocol.md section 2: the
 // direction at angle phi is (cos phi, 0, -sin phi), phi = 2 pi j / slices, so that j counts
 // counter-clockwise seen from +y and the (i, j) quads below face outward. sin and cos of these
 // angles are evaluated by reduction to the first octant in integer arithmetic: they are within
@@ -26,7 +26,7 @@
 
 namespace halfway::renderer {
 
-// UV sphere of protocol.md section 2.
+// UV sphere of docs/protocol.md section 2.
 // Vertex (i, j), i in 0..stacks (pole +y to pole -y), j in 0..slices, has index
 // i (slices + 1) + j, position r (sin t cos p, cos t, -sin t sin p) with t = pi i / stacks,
 // p = 2 pi j / slices, and the exact unit normal (sin t cos p, cos t, -sin t sin p).

@@ -20,10 +20,10 @@
 namespace halfway::renderer {
 
 struct render_options {
-    // Float samples, unclamped colour (EXR); otherwise 8-bit samples, clamped as protocol
-    // section 3 says.
+    // Float samples, unclamped colour (EXR); otherwise 8-bit samples, clamped as
+    // docs/protocol.md section 3 says.
     bool float_samples = false;
-    // Whether the shader clamps colour as protocol section 3 says for 8-bit output; empty:
+    // Whether the shader clamps colour as docs/protocol.md section 3 says for 8-bit output; empty:
     // exactly when the samples are not float (the product's rule). Set it to read float
     // samples of what the 8-bit image would show before quantization (accuracy measurements).
     std::optional<bool> clamp_colour{};
