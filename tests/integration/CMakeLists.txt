@@ -26,7 +26,8 @@ set_tests_properties(transport PROPERTIES LABELS integration TIMEOUT 300)
 add_test(NAME admission
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_admission.py
                  $<TARGET_FILE:halfwayd> $<TARGET_FILE:halfway>)
-set_tests_properties(admission PROPERTIES LABELS integration TIMEOUT 600)
+# Alone: its /healthz p99 is a latency measurement, not to be shared with another test's load.
+set_tests_properties(admission PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)
 
 # The render workers: a started render stopped within 100 ms of its client going away or its
 # deadline, the watchdog replacing a hung worker (and --abort-on-hang), injected faults failing
@@ -34,7 +35,8 @@ set_tests_properties(admission PROPERTIES LABELS integration TIMEOUT 600)
 add_test(NAME workers
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_workers.py
                  $<TARGET_FILE:halfwayd>)
-set_tests_properties(workers PROPERTIES LABELS integration TIMEOUT 300)
+# Alone: the 100 ms it asserts is a latency, not to be shared with another test's load.
+set_tests_properties(workers PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
 
 # SIGTERM: queued asynchronous jobs are cancelled, the running one finishes, exit 0.
 add_test(NAME shutdown
