@@ -84,12 +84,14 @@ void accept_render_request(const state_ptr& state, const exchange_ptr& request,
         deadline_ms = *asked;
     }
     // The parsers' backlog is bounded like the render queue: a scene waiting to be parsed is a
-    // job about to wait for a worker.
-    if (state->parses_pending.load() >= state->queue.capacity()) {
+    // job about to wait for a worker or to run on one, so no more wait than the queue and the
+    // workers could take. Their bytes are bounded already (--max-inflight-body-bytes).
+    const std::size_t parse_backlog = state->queue.capacity() + state->workers.size();
+    if (state->parses_pending.load() >= parse_backlog) {
         state->metrics.count_rejected();
         auto answer = problem_response(protocol::error_code::queue_full,
                                        "too many scenes waiting to be parsed (" +
-                                           std::to_string(state->queue.capacity()) + ")",
+                                           std::to_string(parse_backlog) + ")",
                                        version);
         answer.set(http::field::retry_after, "1");
         request->respond(std::move(answer));
