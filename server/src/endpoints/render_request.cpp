@@ -83,20 +83,9 @@ void accept_render_request(const state_ptr& state, const exchange_ptr& request,
         }
         deadline_ms = *asked;
     }
-    // The parsers' backlog is bounded like the render queue: a scene waiting to be parsed is a
-    // job about to wait for a worker or to run on one, so no more wait than the queue and the
-    // workers could take. Their bytes are bounded already (--max-inflight-body-bytes).
-    const std::size_t parse_backlog = state->queue.capacity() + state->workers.size();
-    if (state->parses_pending.load() >= parse_backlog) {
-        state->metrics.count_rejected();
-        auto answer = problem_response(protocol::error_code::queue_full,
-                                       "too many scenes waiting to be parsed (" +
-                                           std::to_string(parse_backlog) + ")",
-                                       version);
-        answer.set(http::field::retry_after, "1");
-        request->respond(std::move(answer));
-        return;
-    }
+    // The parsers' backlog needs no bound of its own: each body waiting holds a connection
+    // (--max-connections) and its bytes (--max-inflight-body-bytes). A bound by count would
+    // answer 503 to a bad scene or a conditional request before it could be judged.
     auto pending = std::make_shared<in_flight_token>(state->parses_pending);
     net::post(state->parsers,
               [state, request, format = *format, deadline = std::chrono::milliseconds(deadline_ms),

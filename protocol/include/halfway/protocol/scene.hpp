@@ -110,7 +110,15 @@ public:
         return std::get_if<automatic_tessellation>(&value_);
     }
 
-    friend bool operator==(const tessellation_count&, const tessellation_count&) = default;
+    // Written out rather than defaulted: g++ 12 under -fsanitize=address reads the inactive
+    // alternative of the defaulted variant comparison as maybe-uninitialized.
+    friend constexpr bool operator==(const tessellation_count& a,
+                                     const tessellation_count& b) noexcept {
+        if (a.is_automatic() != b.is_automatic()) {
+            return false;
+        }
+        return a.is_automatic() ? *a.automatic() == *b.automatic() : a.fixed() == b.fixed();
+    }
 
 private:
     std::variant<std::uint32_t, automatic_tessellation> value_;

@@ -54,7 +54,7 @@ public:
     // Parses, validates and hashes request bodies off the I/O thread (config.parse_threads).
     // Last, so destroyed first: its threads are joined while everything they use still lives.
     net::thread_pool parsers;
-    // Bodies handed to the parsers and not yet parsed; at most queue_capacity + workers wait.
+    // Bodies handed to the parsers and not yet parsed (bounded by the transport's budgets).
     std::atomic<std::size_t> parses_pending{0};
 
     // Set on the first SIGTERM / SIGINT: /readyz answers 503, answers carry Connection: close.
