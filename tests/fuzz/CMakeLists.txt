@@ -5,12 +5,6 @@
 #     input that once crashed stays fixed;
 #   - a HALFWAY_FUZZ build (clang-14) makes fuzz_<name>, the libFuzzer binary with ASan and
 #     UBSan, which tests/fuzz/fuzz.sh runs for a bounded time.
-#
-# A whole request through the HTTP layer (bytes in, a session over an in-memory stream, bytes
-# out) is the next target: it needs the session to be a template over its stream type, which
-# the server restructure brings. It goes here as
-#   halfway_add_fuzzer(http_session SOURCES http_session_fuzzer.cpp LIBS halfway::server)
-# with a corpus of raw requests (docs/reliability.md, "Fuzzing").
 
 set(halfway_fuzz_dir "${CMAKE_CURRENT_SOURCE_DIR}")
 add_custom_target(halfway_fuzzers)
@@ -57,3 +51,9 @@ foreach(target fuzz_http_headers_replay fuzz_http_headers)
                                                      ${PROJECT_SOURCE_DIR}/renderer/include)
     endif()
 endforeach()
+
+# A whole connection through the HTTP layer: bytes in, the transport over a local socket pair,
+# the daemon's route table and handlers (no render worker), bytes out. Replayed in every build;
+# its libFuzzer build is not in fuzz.sh's list yet: clang 14 over libstdc++ 12 lacks the
+# std::source_location the renderer uses.
+halfway_add_fuzzer(http_session SOURCES http_session_fuzzer.cpp LIBS halfway::server)
