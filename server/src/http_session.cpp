@@ -180,11 +180,7 @@ void http_session<Protocol>::read_header_bytes() {
     header_searched_ = text.size();
     if (text.size() >= settings_->max_header_bytes) {
         begin_request();
-        send(problem_response(protocol::error_code::too_large,
-                              "the request headers exceed the limit of " +
-                                  std::to_string(settings_->max_header_bytes) + " bytes",
-                              version_, http::status::request_header_fields_too_large),
-             true);
+        send_headers_too_large("headers");
         return;
     }
     stream_.async_read_some(
@@ -228,11 +224,7 @@ void http_session<Protocol>::on_read_header(std::size_t header_end) {
     header_bytes_ = parser_->put(buffer_.data(), ec);
     buffer_.consume(header_bytes_);
     if (ec == http::error::header_limit) {
-        send(problem_response(protocol::error_code::too_large,
-                              "the request headers exceed the limit of " +
-                                  std::to_string(settings_->max_header_bytes) + " bytes",
-                              version_, http::status::request_header_fields_too_large),
-             true);
+        send_headers_too_large("headers");
         return;
     }
     // On body_limit Beast stops short of marking the header done, but every field is in.
@@ -332,6 +324,15 @@ void http_session<Protocol>::send_malformed(std::string detail) {
 }
 
 template <typename Protocol>
+void http_session<Protocol>::send_headers_too_large(std::string_view what) {
+    send(problem_response(protocol::error_code::too_large,
+                          "the request " + std::string(what) + " exceed the limit of " +
+                              std::to_string(settings_->max_header_bytes) + " bytes",
+                          version_, http::status::request_header_fields_too_large),
+         true);
+}
+
+template <typename Protocol>
 void http_session<Protocol>::send_body_too_large() {
     send(problem_response(protocol::error_code::too_large,
                           "the request body exceeds max_body_bytes = " +
@@ -400,11 +401,7 @@ void http_session<Protocol>::on_read_body(beast::error_code ec, std::size_t /*by
         }
     }
     if (header_bytes_ + trailer_bytes > settings_->max_header_bytes) {
-        send(problem_response(protocol::error_code::too_large,
-                              "the request headers and trailers exceed the limit of " +
-                                  std::to_string(settings_->max_header_bytes) + " bytes",
-                              version_, http::status::request_header_fields_too_large),
-             true);
+        send_headers_too_large("headers and trailers");
         return;
     }
     dispatch();

@@ -152,6 +152,9 @@ private:
     // 413 for a body past max_body_bytes, known from Content-Length or found while reading a
     // chunked body; the connection closes since the rest of the body stays unread.
     void send_body_too_large();
+    // 431 for headers (or headers and trailers, `what`) past max_header_bytes; the connection
+    // closes.
+    void send_headers_too_large(std::string_view what);
     // 503 (queue_full, Retry-After) for a body that would take the bytes being received past
     // max_inflight_body_bytes: `asked` more were wanted. The connection closes.
     void send_over_budget(std::uint64_t asked);
