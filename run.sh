@@ -83,7 +83,11 @@ test)
     log "all tiers"
     ctest --test-dir build --output-on-failure --parallel "$jobs"
     log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer"
-    build build-asan -DHALFWAY_WERROR=ON -DHALFWAY_SANITIZE=ON
+    # Only what runs under the sanitizers (the unit tier's binaries, the daemon and the tool),
+    # not the GL tiers and benchmarks, which it never runs.
+    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHALFWAY_WERROR=ON \
+        -DHALFWAY_SANITIZE=ON >/dev/null
+    cmake --build build-asan --parallel "$jobs" --target halfway_unit_tests halfwayd
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
     ctest --test-dir build-asan --output-on-failure --parallel "$jobs" -L unit
     # The daemon's sessions, timers, tickets and workers race by design: its black-box test

@@ -3,7 +3,11 @@ include(GoogleTest)
 set(halfway_tests_dir "${CMAKE_CURRENT_SOURCE_DIR}")
 
 # halfway_add_gtest(name TIER unit|gl|integration SOURCES ... LIBS ...)
-# Every test carries its tier as a CTest label: `ctest -L unit` runs the no-GL tier.
+# Every test carries its tier as a CTest label: `ctest -L unit` runs the no-GL tier, and
+# `cmake --build DIR --target halfway_unit_tests` builds just what it runs (with the tool its
+# script tests take), as the sanitizer build of run.sh does.
+add_custom_target(halfway_unit_tests)
+add_dependencies(halfway_unit_tests halfway)
 function(halfway_add_gtest name)
     cmake_parse_arguments(arg "" "TIER" "SOURCES;LIBS" ${ARGN})
     add_executable(${name} ${arg_SOURCES})
@@ -13,6 +17,9 @@ function(halfway_add_gtest name)
         HALFWAY_SOURCE_DIR="${halfway_tests_dir}/..")
     halfway_target_defaults(${name})
     gtest_discover_tests(${name} PROPERTIES LABELS ${arg_TIER} DISCOVERY_TIMEOUT 60)
+    if(arg_TIER STREQUAL "unit")
+        add_dependencies(halfway_unit_tests ${name})
+    endif()
 endfunction()
 
 add_subdirectory(support)

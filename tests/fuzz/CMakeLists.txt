@@ -19,6 +19,7 @@ function(halfway_add_fuzzer name)
     halfway_target_defaults(fuzz_${name}_replay)
     add_test(NAME fuzz_${name} COMMAND fuzz_${name}_replay ${corpus} ${arg_SEEDS})
     set_tests_properties(fuzz_${name} PROPERTIES LABELS unit TIMEOUT 300)
+    add_dependencies(halfway_unit_tests fuzz_${name}_replay)
     if(HALFWAY_FUZZ)
         add_executable(fuzz_${name} ${arg_SOURCES})
         target_link_libraries(fuzz_${name} PRIVATE ${arg_LIBS})
@@ -53,7 +54,6 @@ foreach(target fuzz_http_headers_replay fuzz_http_headers)
 endforeach()
 
 # A whole connection through the HTTP layer: bytes in, the transport over a local socket pair,
-# the daemon's route table and handlers (no render worker), bytes out. Replayed in every build;
-# its libFuzzer build is not in fuzz.sh's list yet: clang 14 over libstdc++ 12 lacks the
-# std::source_location the renderer uses.
+# the daemon's route table and handlers (no render worker), bytes out. Replayed in every build
+# and fuzzed by fuzz.sh like the others.
 halfway_add_fuzzer(http_session SOURCES http_session_fuzzer.cpp LIBS halfway::server)

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/../.."
 
 seconds=${1:-60}
 shift || true
-all_targets=(parse_scene mesh_spans http_headers)
+all_targets=(parse_scene mesh_spans http_headers http_session)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
     targets=("${all_targets[@]}")
@@ -47,6 +47,7 @@ dictionary_of() {
     case $1 in
     parse_scene | mesh_spans) echo tests/fuzz/scene.dict ;;
     http_headers) echo tests/fuzz/http_headers.dict ;;
+    http_session) echo tests/fuzz/http_session.dict ;;
     esac
 }
 seeds_of() {
@@ -57,6 +58,7 @@ seeds_of() {
 max_len_of() {
     case $1 in
     http_headers) echo 512 ;;
+    http_session) echo 8192 ;;
     *) echo 4096 ;;
     esac
 }

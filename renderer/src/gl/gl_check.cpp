@@ -82,7 +82,7 @@ std::optional<std::string> drain_gl_errors() {
     return names;
 }
 
-void gl_debug_check(const char* step, std::source_location where) noexcept {
+void gl_debug_check(const char* step, gl_call_site where) noexcept {
     std::string bugs;
     for (const GLenum code : read_gl_errors()) {
         if (is_fatal_gl_error(code)) {
@@ -97,8 +97,8 @@ void gl_debug_check(const char* step, std::source_location where) noexcept {
     if (bugs.empty()) {
         return;
     }
-    std::fprintf(stderr, "halfway: %s after %s at %s:%u (%s)\n", bugs.c_str(), step,
-                 where.file_name(), static_cast<unsigned>(where.line()), where.function_name());
+    std::fprintf(stderr, "halfway: %s after %s at %s:%u (%s)\n", bugs.c_str(), step, where.file,
+                 where.line, where.function);
     std::abort();
 }
 

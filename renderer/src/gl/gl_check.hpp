@@ -14,7 +14,6 @@
 #include <GL/glcorearb.h>
 
 #include <optional>
-#include <source_location>
 #include <string>
 #include <vector>
 
@@ -40,8 +39,22 @@ constexpr bool is_fatal_gl_error(GLenum code) {
 // the step, where it was and the error names on stderr and aborts, as assert does. Fatal
 // errors are not the caller's bug: they are kept for this thread's next drain_gl_error_codes
 // (so gl_context::check_health still sees them) and the step returns normally.
-void gl_debug_check(const char* step,
-                    std::source_location where = std::source_location::current()) noexcept;
+//
+// The call site is taken the way std::source_location::current() takes it, through the
+// compiler builtins g++ and clang share: clang 14 over libstdc++ 12 (the libFuzzer build of
+// the HTTP fuzzer, which links the renderer) has no std::source_location.
+struct gl_call_site {
+    const char* file = "";
+    unsigned line = 0;
+    const char* function = "";
+
+    static constexpr gl_call_site current(const char* file = __builtin_FILE(),
+                                          unsigned line = __builtin_LINE(),
+                                          const char* function = __builtin_FUNCTION()) noexcept {
+        return {file, line, function};
+    }
+};
+void gl_debug_check(const char* step, gl_call_site where = gl_call_site::current()) noexcept;
 
 } // namespace halfway::renderer
 
