@@ -11,7 +11,7 @@ cd "$(dirname "$0")"
 # Debian 12 packages the build and the tests need. One list, so `serve` and `test` agree.
 packages=(
     ca-certificates cmake ninja-build g++ git pkg-config
-    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev libboost1.81-dev zlib1g-dev
+    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev libboost1.81-dev zlib1g-dev libdeflate-dev
     libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
     python3 python3-jsonschema
     clang-format-14

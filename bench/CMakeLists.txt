@@ -35,3 +35,11 @@ halfway_target_defaults(bench_png_bands)
 add_executable(bench_cost_fit cost_fit.cpp)
 target_link_libraries(bench_cost_fit PRIVATE halfway::renderer)
 halfway_target_defaults(bench_cost_fit)
+
+# Issue 16: PNG encoder candidates (engine, level, zlib strategy, row filter) against the encoder
+# of commit 89b3fb5, each checked to decode to the source pixels (docs/performance.md).
+add_executable(bench_png_encoders png_encoders.cpp)
+target_include_directories(bench_png_encoders PRIVATE ${PROJECT_SOURCE_DIR}/renderer/src)
+target_link_libraries(bench_png_encoders PRIVATE halfway::renderer PkgConfig::OpenImageIO
+                                                 ZLIB::ZLIB)
+halfway_target_defaults(bench_png_encoders)

@@ -7,6 +7,9 @@ find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 # PyImath library, so find_package fails unless unrelated packages are installed.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OpenImageIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
+# The PNG writer (src/png_writer.cpp): libdeflate deflates, zlib is the measured alternative.
+pkg_check_modules(libdeflate REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
+find_package(ZLIB REQUIRED)
 
 add_library(halfway_renderer
     src/auto_tessellation.cpp
@@ -19,6 +22,8 @@ add_library(halfway_renderer
     src/mesh_builder.cpp
     src/newell.cpp
     src/normal_matrix.cpp
+    src/pixel_run_deflate.cpp
+    src/png_writer.cpp
     src/primitives.cpp
     src/render_cost.cpp
     src/scene_renderer.cpp
@@ -30,7 +35,8 @@ target_include_directories(halfway_renderer PUBLIC include PRIVATE src)
 # GL and EGL stay PRIVATE: public headers include neither. libOpenGL (glvnd) exports every core
 # GL function, so there is no loader library; GL_GLEXT_PROTOTYPES asks glcorearb.h for them.
 target_link_libraries(halfway_renderer PUBLIC halfway::protocol
-                                       PRIVATE OpenGL::OpenGL OpenGL::EGL PkgConfig::OpenImageIO)
+                                       PRIVATE OpenGL::OpenGL OpenGL::EGL PkgConfig::OpenImageIO
+                                               PkgConfig::libdeflate ZLIB::ZLIB)
 target_compile_definitions(halfway_renderer PRIVATE GL_GLEXT_PROTOTYPES=1)
 halfway_target_defaults(halfway_renderer)
 # The GLSL lives in real files under shaders/ and is compiled into the library.

@@ -16,6 +16,11 @@ target_include_directories(protocol_test PRIVATE ${PROJECT_SOURCE_DIR}/protocol/
 # The render cost model; S1-S4 come from the benchmarks' definitions (bench/standard_scenes.hpp).
 halfway_add_gtest(render_cost_test TIER unit SOURCES render_cost_test.cpp LIBS halfway::renderer)
 target_include_directories(render_cost_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)
+# The PNG writer (renderer/src/png_writer.hpp) and renderer::encode's PNG against
+# tests/support's independent decoder and OpenImageIO's; no GL.
+halfway_add_gtest(png_writer_test TIER unit SOURCES png_writer_test.cpp
+    LIBS halfway::renderer halfway_test_support PkgConfig::OpenImageIO)
+target_include_directories(png_writer_test PRIVATE ${PROJECT_SOURCE_DIR}/renderer/src)
 add_subdirectory(geometry)
 add_subdirectory(reference)
 add_subdirectory(server)

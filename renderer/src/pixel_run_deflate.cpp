@@ -1,0 +1,515 @@
+#include "pixel_run_deflate.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <libdeflate.h>
+#include <numeric>
+
+namespace halfway::renderer::png {
+
+namespace {
+
+constexpr std::size_t window_bytes = 32768;
+constexpr std::size_t min_match = 3;
+constexpr std::size_t max_match = 258;
+// Tokens per block, as zlib at its default memLevel: each block's Huffman codes follow the
+// content of its part of the image (a flat background takes few tokens for many bytes, an
+// object many) at a cost of about 60 to 100 bytes of header each.
+constexpr std::size_t block_tokens = std::size_t{1} << 14;
+constexpr unsigned litlen_symbols = 286;
+constexpr unsigned distance_symbols = 30;
+constexpr unsigned end_of_block = 256;
+
+// RFC 1951 section 3.2.5.
+constexpr std::array<std::uint16_t, 29> length_base{3,  4,  5,  6,   7,   8,   9,   10,  11, 13,
+                                                    15, 17, 19, 23,  27,  31,  35,  43,  51, 59,
+                                                    67, 83, 99, 115, 131, 163, 195, 227, 258};
+constexpr std::array<std::uint8_t, 29> length_extra{0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2,
+                                                    2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+constexpr std::array<std::uint16_t, 30> distance_base{
+    1,   2,   3,   4,   5,   7,    9,    13,   17,   25,   33,   49,   65,    97,    129,
+    193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097, 6145, 8193, 12289, 16385, 24577};
+constexpr std::array<std::uint8_t, 30> distance_extra{0, 0, 0,  0,  1,  1,  2,  2,  3,  3,
+                                                      4, 4, 5,  5,  6,  6,  7,  7,  8,  8,
+                                                      9, 9, 10, 10, 11, 11, 12, 12, 13, 13};
+// The order in which the code length code's lengths are sent.
+constexpr std::array<std::uint8_t, 19> code_length_order{16, 17, 18, 0, 8,  7, 9,  6, 10, 5,
+                                                         11, 4,  12, 3, 13, 2, 14, 1, 15};
+
+struct symbol_and_extra {
+    std::uint16_t symbol;
+    std::uint8_t extra_bits;
+    std::uint16_t extra_value;
+};
+
+symbol_and_extra length_symbol(std::size_t length) {
+    unsigned code = 28;
+    while (length_base[code] > length) {
+        --code;
+    }
+    return {static_cast<std::uint16_t>(257 + code), length_extra[code],
+            static_cast<std::uint16_t>(length - length_base[code])};
+}
+
+symbol_and_extra distance_symbol(std::size_t distance) {
+    unsigned code = 29;
+    while (distance_base[code] > distance) {
+        --code;
+    }
+    return {static_cast<std::uint16_t>(code), distance_extra[code],
+            static_cast<std::uint16_t>(distance - distance_base[code])};
+}
+
+const std::array<symbol_and_extra, max_match + 1>& length_table() {
+    static const auto table = [] {
+        std::array<symbol_and_extra, max_match + 1> t{};
+        for (std::size_t length = min_match; length <= max_match; ++length) {
+            t[length] = length_symbol(length);
+        }
+        return t;
+    }();
+    return table;
+}
+
+// How many bytes from `a` equal those from `b`, at most `limit`. `b` may overlap `a` from
+// behind: a deflate match copies byte by byte, so comparing in place is what the decoder sees.
+std::size_t match_length(const std::uint8_t* a, const std::uint8_t* b, std::size_t limit) {
+    std::size_t n = 0;
+    while (n + 8 <= limit) {
+        std::uint64_t x = 0;
+        std::uint64_t y = 0;
+        std::memcpy(&x, a + n, 8);
+        std::memcpy(&y, b + n, 8);
+        if (x != y) {
+            return n + static_cast<std::size_t>(__builtin_ctzll(x ^ y) / 8);
+        }
+        n += 8;
+    }
+    while (n < limit && a[n] == b[n]) {
+        ++n;
+    }
+    return n;
+}
+
+// The three bytes at p (p[3] must be readable).
+std::uint32_t load_u24(const std::uint8_t* p) {
+    std::uint32_t v = 0;
+    std::memcpy(&v, p, 4);
+    return v & 0xffffffu;
+}
+
+// Huffman code lengths no longer than `max_bits` for `frequencies` (0 for unused symbols).
+// Deterministic: ties are broken by symbol number.
+void code_lengths(const std::uint32_t* frequencies, unsigned count, unsigned max_bits,
+                  std::uint8_t* lengths) {
+    std::fill(lengths, lengths + count, std::uint8_t{0});
+    std::array<std::uint16_t, litlen_symbols> used{};
+    unsigned m = 0;
+    for (unsigned s = 0; s < count; ++s) {
+        if (frequencies[s] != 0) {
+            used[m++] = static_cast<std::uint16_t>(s);
+        }
+    }
+    if (m == 0) {
+        return;
+    }
+    if (m == 1) {
+        lengths[used[0]] = 1;
+        return;
+    }
+    std::stable_sort(used.begin(), used.begin() + m, [&](std::uint16_t a, std::uint16_t b) {
+        return frequencies[a] < frequencies[b];
+    });
+    // Two queues: the sorted leaves, and the internal nodes, made in non-decreasing weight.
+    std::array<std::uint64_t, 2 * litlen_symbols> weight{};
+    std::array<std::uint16_t, 2 * litlen_symbols> parent{};
+    for (unsigned i = 0; i < m; ++i) {
+        weight[i] = frequencies[used[i]];
+    }
+    unsigned next_leaf = 0;
+    unsigned next_internal = m;
+    unsigned made = m;
+    const auto take = [&] {
+        if (next_leaf < m &&
+            (next_internal == made || weight[next_leaf] <= weight[next_internal])) {
+            return next_leaf++;
+        }
+        return next_internal++;
+    };
+    for (unsigned k = 0; k + 1 < m; ++k) {
+        const unsigned a = take();
+        const unsigned b = take();
+        weight[made] = weight[a] + weight[b];
+        parent[a] = parent[b] = static_cast<std::uint16_t>(made);
+        ++made;
+    }
+    std::array<std::uint8_t, 2 * litlen_symbols> depth{};
+    std::array<unsigned, 64> count_by_length{};
+    const unsigned root = made - 1;
+    depth[root] = 0;
+    for (unsigned node = root; node-- > 0;) {
+        depth[node] = static_cast<std::uint8_t>(depth[parent[node]] + 1);
+    }
+    for (unsigned i = 0; i < m; ++i) {
+        ++count_by_length[std::min<unsigned>(depth[i], 63)];
+    }
+    // Length limiting (as miniz does): fold every longer code into max_bits, then shorten the
+    // Kraft sum back to exactly 1 by moving codes one level down.
+    for (unsigned bits = max_bits + 1; bits < 64; ++bits) {
+        count_by_length[max_bits] += count_by_length[bits];
+        count_by_length[bits] = 0;
+    }
+    std::uint64_t kraft = 0;
+    for (unsigned bits = 1; bits <= max_bits; ++bits) {
+        kraft += std::uint64_t{count_by_length[bits]} << (max_bits - bits);
+    }
+    while (kraft > (std::uint64_t{1} << max_bits)) {
+        --count_by_length[max_bits];
+        for (unsigned bits = max_bits - 1; bits > 0; --bits) {
+            if (count_by_length[bits] != 0) {
+                --count_by_length[bits];
+                count_by_length[bits + 1] += 2;
+                break;
+            }
+        }
+        --kraft;
+    }
+    // The rarest symbols (first in `used`) take the longest codes.
+    unsigned i = 0;
+    for (unsigned bits = max_bits; bits > 0; --bits) {
+        for (unsigned c = 0; c < count_by_length[bits]; ++c) {
+            lengths[used[i++]] = static_cast<std::uint8_t>(bits);
+        }
+    }
+}
+
+// Canonical codes (RFC 1951 section 3.2.2), bit-reversed: deflate sends Huffman codes from
+// their most significant bit into a least-significant-first bit stream.
+void canonical_codes(const std::uint8_t* lengths, unsigned count, std::uint16_t* codes) {
+    std::array<std::uint16_t, 16> count_by_length{};
+    for (unsigned s = 0; s < count; ++s) {
+        ++count_by_length[lengths[s]];
+    }
+    count_by_length[0] = 0;
+    std::array<std::uint16_t, 16> next{};
+    unsigned code = 0;
+    for (unsigned bits = 1; bits < 16; ++bits) {
+        code = (code + count_by_length[bits - 1]) << 1;
+        next[bits] = static_cast<std::uint16_t>(code);
+    }
+    for (unsigned s = 0; s < count; ++s) {
+        const unsigned bits = lengths[s];
+        if (bits == 0) {
+            codes[s] = 0;
+            continue;
+        }
+        unsigned c = next[bits]++;
+        unsigned reversed = 0;
+        for (unsigned b = 0; b < bits; ++b) {
+            reversed = (reversed << 1) | (c & 1);
+            c >>= 1;
+        }
+        codes[s] = static_cast<std::uint16_t>(reversed);
+    }
+}
+
+class bit_writer {
+public:
+    explicit bit_writer(std::vector<std::uint8_t>& out) : out_(out) {}
+
+    // Room for `bytes` more output bytes: put() itself never checks.
+    void reserve(std::size_t bytes) {
+        const std::size_t at = static_cast<std::size_t>(cursor_ - out_.data());
+        if (out_.size() - at < bytes + 8) {
+            out_.resize(std::max(out_.size() * 2, at + bytes + 8));
+            cursor_ = out_.data() + at;
+        }
+    }
+    void start() { cursor_ = out_.data() + out_.size(); }
+
+    void put(std::uint32_t value, unsigned bits) {
+        buffer_ |= std::uint64_t{value} << count_;
+        count_ += bits;
+        if (count_ >= 32) {
+            const auto word = static_cast<std::uint32_t>(buffer_);
+            std::memcpy(cursor_, &word, 4); // little-endian: deflate's bit order
+            cursor_ += 4;
+            buffer_ >>= 32;
+            count_ -= 32;
+        }
+    }
+    // Pads to a byte and returns the stream's length.
+    std::size_t finish() {
+        while (count_ > 0) {
+            *cursor_++ = static_cast<std::uint8_t>(buffer_);
+            buffer_ >>= 8;
+            count_ = count_ > 8 ? count_ - 8 : 0;
+        }
+        return static_cast<std::size_t>(cursor_ - out_.data());
+    }
+    std::size_t used() const { return static_cast<std::size_t>(cursor_ - out_.data()); }
+
+private:
+    std::vector<std::uint8_t>& out_;
+    std::uint8_t* cursor_ = nullptr;
+    std::uint64_t buffer_ = 0;
+    unsigned count_ = 0;
+};
+
+// A token: a literal byte (bit 31 clear) or a match (bit 31 set, length in bits 0..8, the index
+// of its distance among those tried in bits 9..10).
+constexpr std::uint32_t match_flag = 0x80000000u;
+
+// Some decoders (zlib's inflate for the code length code) refuse an incomplete code, which is
+// what a single used symbol gives: a second one is made up.
+void ensure_two_symbols(std::uint32_t* frequencies, unsigned count) {
+    unsigned used = 0;
+    for (unsigned s = 0; s < count; ++s) {
+        used += frequencies[s] != 0 ? 1 : 0;
+    }
+    for (unsigned s = 0; used < 2 && s < count; ++s) {
+        if (frequencies[s] == 0) {
+            frequencies[s] = 1;
+            ++used;
+        }
+    }
+}
+
+struct block {
+    std::vector<std::uint32_t> tokens = std::vector<std::uint32_t>(block_tokens);
+    std::size_t count = 0;
+    std::array<std::uint32_t, litlen_symbols> litlen_freq{};
+    std::array<std::uint32_t, distance_symbols> distance_freq{};
+};
+
+void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, bool last,
+                 bit_writer& bits) {
+    auto& litlen_freq = b.litlen_freq;
+    auto& distance_freq = b.distance_freq;
+    litlen_freq[end_of_block] = 1;
+    ensure_two_symbols(litlen_freq.data(), litlen_symbols);
+    ensure_two_symbols(distance_freq.data(), distance_symbols);
+    std::array<std::uint8_t, litlen_symbols + distance_symbols> lengths{};
+    code_lengths(litlen_freq.data(), litlen_symbols, 15, lengths.data());
+    code_lengths(distance_freq.data(), distance_symbols, 15, lengths.data() + litlen_symbols);
+    unsigned hlit = litlen_symbols;
+    while (hlit > 257 && lengths[hlit - 1] == 0) {
+        --hlit;
+    }
+    unsigned hdist = distance_symbols;
+    while (hdist > 1 && lengths[litlen_symbols + hdist - 1] == 0) {
+        --hdist;
+    }
+    // The code lengths of both alphabets as one sequence, run-length coded (16, 17, 18).
+    std::array<std::uint8_t, litlen_symbols + distance_symbols> sequence{};
+    std::copy_n(lengths.begin(), hlit, sequence.begin());
+    std::copy_n(lengths.begin() + litlen_symbols, hdist, sequence.begin() + hlit);
+    const unsigned sequence_length = hlit + hdist;
+    struct rle_item {
+        std::uint8_t symbol, extra;
+    };
+    std::array<rle_item, litlen_symbols + distance_symbols> rle{};
+    unsigned rle_count = 0;
+    std::array<std::uint32_t, 19> code_length_freq{};
+    for (unsigned i = 0; i < sequence_length;) {
+        const std::uint8_t value = sequence[i];
+        unsigned run = 1;
+        while (i + run < sequence_length && sequence[i + run] == value) {
+            ++run;
+        }
+        unsigned left = run;
+        if (value == 0) {
+            while (left >= 11) {
+                const unsigned n = std::min(left, 138u);
+                rle[rle_count++] = {18, static_cast<std::uint8_t>(n - 11)};
+                left -= n;
+            }
+            if (left >= 3) {
+                rle[rle_count++] = {17, static_cast<std::uint8_t>(left - 3)};
+                left = 0;
+            }
+        } else {
+            rle[rle_count++] = {value, 0};
+            --left;
+            while (left >= 3) {
+                const unsigned n = std::min(left, 6u);
+                rle[rle_count++] = {16, static_cast<std::uint8_t>(n - 3)};
+                left -= n;
+            }
+        }
+        for (; left > 0; --left) {
+            rle[rle_count++] = {value, 0};
+        }
+        i += run;
+    }
+    for (unsigned i = 0; i < rle_count; ++i) {
+        ++code_length_freq[rle[i].symbol];
+    }
+    ensure_two_symbols(code_length_freq.data(), 19);
+    std::array<std::uint8_t, 19> code_length_lengths{};
+    code_lengths(code_length_freq.data(), 19, 7, code_length_lengths.data());
+    std::array<std::uint16_t, 19> code_length_codes{};
+    canonical_codes(code_length_lengths.data(), 19, code_length_codes.data());
+    unsigned hclen = 19;
+    while (hclen > 4 && code_length_lengths[code_length_order[hclen - 1]] == 0) {
+        --hclen;
+    }
+    std::array<std::uint16_t, litlen_symbols> litlen_codes{};
+    std::array<std::uint16_t, distance_symbols> distance_codes{};
+    canonical_codes(lengths.data(), litlen_symbols, litlen_codes.data());
+    canonical_codes(lengths.data() + litlen_symbols, distance_symbols, distance_codes.data());
+
+    // The block's exact size in bits, but for the header (at most 17 + 19 * 3 + 316 * 14 bits).
+    std::uint64_t body_bits = 0;
+    for (unsigned s = 0; s < litlen_symbols; ++s) {
+        body_bits +=
+            std::uint64_t{litlen_freq[s]} * (lengths[s] + (s > 256 ? length_extra[s - 257] : 0));
+    }
+    for (unsigned s = 0; s < distance_symbols; ++s) {
+        body_bits +=
+            std::uint64_t{distance_freq[s]} * (lengths[litlen_symbols + s] + distance_extra[s]);
+    }
+    bits.reserve(static_cast<std::size_t>(body_bits / 8) + 600);
+    bits.put(last ? 1 : 0, 1);
+    bits.put(2, 2); // dynamic Huffman codes
+    bits.put(hlit - 257, 5);
+    bits.put(hdist - 1, 5);
+    bits.put(hclen - 4, 4);
+    for (unsigned i = 0; i < hclen; ++i) {
+        bits.put(code_length_lengths[code_length_order[i]], 3);
+    }
+    static constexpr std::array<std::uint8_t, 19> rle_extra_bits{0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                                                 0, 0, 0, 0, 0, 0, 2, 3, 7};
+    for (unsigned i = 0; i < rle_count; ++i) {
+        const auto [symbol, extra] = rle[i];
+        bits.put(code_length_codes[symbol], code_length_lengths[symbol]);
+        if (rle_extra_bits[symbol] != 0) {
+            bits.put(extra, rle_extra_bits[symbol]);
+        }
+    }
+    // A match's length code with its extra bits, and its distance's, each as one put().
+    std::array<std::uint32_t, max_match + 1> length_codes{};
+    std::array<std::uint8_t, max_match + 1> length_bits{};
+    const auto& lengths_of = length_table();
+    for (std::size_t length = min_match; length <= max_match; ++length) {
+        const symbol_and_extra e = lengths_of[length];
+        length_codes[length] = litlen_codes[e.symbol] | std::uint32_t{e.extra_value}
+                                                            << lengths[e.symbol];
+        length_bits[length] = static_cast<std::uint8_t>(lengths[e.symbol] + e.extra_bits);
+    }
+    std::array<std::uint32_t, 3> match_distance_codes{};
+    std::array<std::uint8_t, 3> match_distance_bits{};
+    for (std::size_t k = 0; k < 3; ++k) {
+        const symbol_and_extra e = distance_of[k];
+        const unsigned code_bits = lengths[litlen_symbols + e.symbol];
+        match_distance_codes[k] = distance_codes[e.symbol] | std::uint32_t{e.extra_value}
+                                                                 << code_bits;
+        match_distance_bits[k] = static_cast<std::uint8_t>(code_bits + e.extra_bits);
+    }
+    for (std::size_t n = 0; n < b.count; ++n) {
+        const std::uint32_t t = b.tokens[n];
+        if ((t & match_flag) == 0) {
+            bits.put(litlen_codes[t], lengths[t]);
+            continue;
+        }
+        const std::uint32_t length = t & 0x1ff;
+        const std::uint32_t k = (t >> 9) & 3;
+        bits.put(length_codes[length], length_bits[length]);
+        bits.put(match_distance_codes[k], match_distance_bits[k]);
+    }
+    bits.put(litlen_codes[end_of_block], lengths[end_of_block]);
+}
+
+} // namespace
+
+void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t pixel_bytes,
+                       std::size_t row_bytes, std::vector<std::uint8_t>& out) {
+    out.clear();
+    out.reserve(size / 8 + 1024);
+    out.push_back(0x78); // CM 8 (deflate), CINFO 7 (32 KiB window)
+    out.push_back(0x01); // FLEVEL 0 (fastest), FCHECK: 0x7801 is a multiple of 31
+    // Distances tried, shortest first (a tie keeps the first); duplicates and those beyond the
+    // window dropped.
+    std::array<std::size_t, 3> distances{1, pixel_bytes, row_bytes};
+    std::size_t distance_count = 0;
+    for (const std::size_t d : {std::size_t{1}, pixel_bytes, row_bytes}) {
+        if (d >= 1 && d <= window_bytes &&
+            std::find(distances.begin(), distances.begin() + distance_count, d) ==
+                distances.begin() + distance_count) {
+            distances[distance_count++] = d;
+        }
+    }
+    std::array<symbol_and_extra, 3> distance_of{};
+    for (std::size_t k = 0; k < distance_count; ++k) {
+        distance_of[k] = distance_symbol(distances[k]);
+    }
+    bit_writer bits(out);
+    bits.start();
+    thread_local block b;
+    const auto& lengths_of = length_table();
+    std::size_t i = 0;
+    do {
+        b.count = 0;
+        b.litlen_freq.fill(0);
+        b.distance_freq.fill(0);
+        while (i < size && b.count < block_tokens) {
+            const std::size_t limit = std::min(max_match, size - i);
+            std::size_t best_length = 0;
+            std::size_t best_index = 0;
+            if (distance_count == 3 && i >= distances[2] && limit >= 4) {
+                // The common case, unrolled. Three bytes are compared at once first: most
+                // positions of a detailed region match at no distance, and a full comparison for
+                // each would cost more than all the rest.
+                const std::uint8_t* here = data + i;
+                const std::uint32_t head = load_u24(here);
+                const auto consider = [&](std::size_t k) {
+                    const std::uint8_t* there = here - distances[k];
+                    if (load_u24(there) == head) {
+                        const std::size_t length = match_length(here, there, limit);
+                        if (length > best_length) {
+                            best_length = length;
+                            best_index = k;
+                        }
+                    }
+                };
+                consider(0);
+                if (best_length < limit) {
+                    consider(1);
+                }
+                if (best_length < limit) {
+                    consider(2);
+                }
+            } else {
+                for (std::size_t k = 0; k < distance_count && distances[k] <= i; ++k) {
+                    const std::size_t length =
+                        match_length(data + i, data + i - distances[k], limit);
+                    if (length > best_length) {
+                        best_length = length;
+                        best_index = k;
+                    }
+                }
+            }
+            if (best_length >= min_match) {
+                b.tokens[b.count++] = match_flag | static_cast<std::uint32_t>(best_index << 9) |
+                                      static_cast<std::uint32_t>(best_length);
+                ++b.litlen_freq[lengths_of[best_length].symbol];
+                ++b.distance_freq[distance_of[best_index].symbol];
+                i += best_length;
+            } else {
+                b.tokens[b.count++] = data[i];
+                ++b.litlen_freq[data[i]];
+                ++i;
+            }
+        }
+        write_block(b, distance_of, i >= size, bits);
+    } while (i < size);
+    const std::size_t length = bits.finish();
+    out.resize(length);
+    const std::uint32_t adler = libdeflate_adler32(1, data, size);
+    for (int shift = 24; shift >= 0; shift -= 8) {
+        out.push_back(static_cast<std::uint8_t>(adler >> shift));
+    }
+}
+
+} // namespace halfway::renderer::png
