@@ -8,6 +8,7 @@ find_package(Threads REQUIRED)
 add_library(halfway_server
     src/app_state.cpp
     src/canary.cpp
+    src/cors.cpp
     src/endpoints/jobs_endpoint.cpp
     src/endpoints/operations_endpoint.cpp
     src/endpoints/render_endpoint.cpp

@@ -238,6 +238,9 @@ double colour_scale(const protocol::scene& scene, const protocol::object& object
 struct grid_error {
     double smooth = 0;
     double straddling = 0;
+    // The RMS over RGB of the smooth cells' points, each weighted by its cell's area on screen
+    // (as an image's RMS weighs pixels): its ratio to `smooth` is the shape of the error.
+    double smooth_rms = 0;
 };
 
 grid_error sampled_error(const protocol::scene& scene, const protocol::object& object,
@@ -285,10 +288,31 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     constexpr std::array<std::array<double, 2>, 5> samples{
         {{0.5, 0.5}, {0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}}};
     const bool vertex_shading = scene.shading == protocol::shading_mode::vertex;
+    // A cell's area in pixels, from its corners projected (the quad's shoelace).
+    const auto screen_area = [&](const vertex* const* corners) {
+        glm::dvec2 pixel[4];
+        for (int k = 0; k < 4; ++k) {
+            const glm::dvec4 clip = projection * glm::dvec4(corners[k]->position, 1);
+            const double w = std::abs(clip.w) > 1e-300 ? clip.w : 1e-300;
+            pixel[k] =
+                glm::dvec2(clip.x / w * scene.image.width, clip.y / w * scene.image.height) / 2.0;
+        }
+        const int order[4] = {0, 1, 3, 2}; // around the cell
+        double twice = 0;
+        for (int k = 0; k < 4; ++k) {
+            const glm::dvec2 a = pixel[order[k]];
+            const glm::dvec2 b = pixel[order[(k + 1) % 4]];
+            twice += a.x * b.y - a.y * b.x;
+        }
+        return std::abs(twice) / 2;
+    };
+    double weighted_square_sum = 0;
+    double weight_sum = 0;
     grid_error worst;
     for (std::uint32_t i = 0; i < stacks; ++i) {
         for (std::uint32_t j = 0; j < slices; ++j) {
             const vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
+            const double area = screen_area(corners);
             for (const auto& [u, w] : samples) {
                 const vertex exact = eye_vertex(i + u, j + w);
                 const glm::dvec3 to_eye =
@@ -341,11 +365,14 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
                 }
                 const glm::dvec3 error = glm::abs(drawn - exact.colour);
                 worst.smooth = std::max({worst.smooth, error.r, error.g, error.b});
+                weighted_square_sum += area * glm::dot(error, error) / 3;
+                weight_sum += area;
             }
         }
     }
     worst.smooth *= 255;
     worst.straddling *= 255;
+    worst.smooth_rms = weight_sum > 0 ? 255 * std::sqrt(weighted_square_sum / weight_sum) : 0;
     return worst;
 }
 
@@ -360,20 +387,37 @@ struct error_model {
     double sagitta_spacing = 0;
     double discontinuity_spacing = std::numeric_limits<double>::infinity();
     double discontinuity_error = 0;
+    // The RMS the measured grid showed as a fraction of its worst (smooth) error.
+    double rms_to_max = 0;
 
-    double predict(double h) const {
-        if (h > sagitta_spacing) {
-            return 255; // the silhouette itself moves: nothing below is predicted
-        }
+    // The worst error at spacing `h` on the pixels shading decides (the metric's: silhouettes
+    // apart), whether or not the silhouette itself is fine enough.
+    double predict_shading(double h) const {
         double e = reference_error * std::pow(h / reference_spacing, order);
         if (h > discontinuity_spacing) {
             e = std::max(e, discontinuity_error);
         }
         return e;
     }
+
+    // The RMS over those pixels at spacing `h` (discontinuities, like the metric, left out).
+    double predict_rms(double h) const {
+        return rms_to_max * reference_error * std::pow(h / reference_spacing, order);
+    }
+
+    // What a tessellation is chosen by: the shading error, or 255 where the silhouette itself
+    // moves by more than max_sagitta_px.
+    double predict(double h) const {
+        if (h > sagitta_spacing) {
+            return 255;
+        }
+        return predict_shading(h);
+    }
 };
 
-error_model model_of(const protocol::scene& scene, const protocol::object& object) {
+// `with_rms`: also the RMS's shape (it costs a grid's sampling under fragment shading).
+error_model model_of(const protocol::scene& scene, const protocol::object& object,
+                     bool with_rms = false) {
     error_model model;
     const double radius_px = std::max(radius_in_pixels(scene, object), 1e-300);
     model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
@@ -391,6 +435,7 @@ error_model model_of(const protocol::scene& scene, const protocol::object& objec
                 : vertex_order;
         model.discontinuity_error = safety_margin * std::max(coarse.straddling, fine.straddling);
         model.discontinuity_spacing = max_straddling_cell_px / radius_px;
+        model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
         return model;
     }
     model.reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
@@ -400,6 +445,12 @@ error_model model_of(const protocol::scene& scene, const protocol::object& objec
         safety_margin * primitive * fragment_levels_per_unit * colour_scale(scene, object) *
         std::pow(std::max(radius_px, 1.0) / reference_radius_px, fragment_size_power);
     model.order = fragment_order;
+    if (with_rms) {
+        // The fit is of the worst error only; the RMS takes its shape from the reference grid
+        // measured as the fragment stage shades it (interpolated position and normal).
+        const auto measured = sampled_error(scene, object, reference_slices, reference_stacks);
+        model.rms_to_max = measured.smooth > 0 ? measured.smooth_rms / measured.smooth : 0;
+    }
     return model;
 }
 
@@ -514,6 +565,60 @@ std::string describe(const std::vector<tessellation_choice>& choices) {
         out += text;
     }
     return out;
+}
+
+std::optional<shading_error_prediction> predict_shading_error(const protocol::scene& scene) {
+    shading_error_prediction frame;
+    for (std::size_t index = 0; index < scene.objects.size(); ++index) {
+        const auto& object = scene.objects[index];
+        std::optional<shading_error_prediction> predicted;
+        std::visit(
+            [&](const auto& shape) {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    std::uint32_t slices = 0;
+                    std::uint32_t stacks = 0;
+                    if (shape.slices.fixed() && shape.stacks.fixed()) {
+                        slices = *shape.slices.fixed();
+                        stacks = *shape.stacks.fixed();
+                    } else {
+                        const auto budget = protocol::automatic_of(shape);
+                        const auto choice = choose(scene, index, shape, *budget);
+                        slices = choice.slices;
+                        stacks = choice.stacks;
+                    }
+                    const auto model = model_of(scene, object, true);
+                    const double h = spacing(object.shape, slices, stacks);
+                    predicted =
+                        shading_error_prediction{model.predict_shading(h), model.predict_rms(h)};
+                } else if constexpr (std::is_same_v<shape_type, protocol::box> ||
+                                     std::is_same_v<shape_type, protocol::plane>) {
+                    // Flat faces are the true surface: per fragment, their constant normal is
+                    // exact. Gouraud across a face has no predictor.
+                    if (scene.shading == protocol::shading_mode::fragment) {
+                        predicted = shading_error_prediction{};
+                    }
+                }
+            },
+            object.shape);
+        if (!predicted) {
+            return std::nullopt;
+        }
+        frame.max_levels = std::max(frame.max_levels, predicted->max_levels);
+        frame.rms_levels = std::max(frame.rms_levels, predicted->rms_levels);
+    }
+    return frame;
+}
+
+std::string describe(const std::optional<shading_error_prediction>& predicted) {
+    if (!predicted) {
+        return "unknown";
+    }
+    char text[64];
+    std::snprintf(text, sizeof text, "max=%.3g, rms=%.3g", predicted->max_levels,
+                  predicted->rms_levels);
+    return text;
 }
 
 } // namespace halfway::renderer

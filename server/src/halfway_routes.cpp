@@ -1,5 +1,6 @@
 #include "endpoints/endpoints.hpp"
 
+#include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/http_negotiation.hpp>
 
@@ -63,6 +64,9 @@ public:
                                       ms);
     }
     void connections_changed(int change) const override { state_->metrics.add_connections(change); }
+    void decorate(std::string_view origin, response& answer) const override {
+        add_cors_headers(state_->config.cors_origins, origin, answer);
+    }
 
 private:
     std::shared_ptr<app_state> state_;
@@ -117,10 +121,19 @@ route_table halfway_routes(const std::shared_ptr<app_state>& state) {
         {{verb::get, verb::head}, "/metrics", "/metrics", stateful(ep::metrics)},
         {{verb::get, verb::head}, "/v1/openapi.json", "/v1/openapi.json", plain(ep::openapi)},
     };
-    return route_table(std::move(routes),
-                       [state](const exchange_ptr& exchanged, const route_parameters&) {
-                           ep::static_file_or_not_found(state, exchanged);
-                       });
+    // OPTIONS (a CORS preflight) only where an origin may call: otherwise it stays 405.
+    preflight_handler preflight;
+    if (!state->config.cors_origins.empty()) {
+        preflight = [](const exchange_ptr& exchanged, const route& served) {
+            exchanged->respond(preflight_response(served, exchanged->version()));
+        };
+    }
+    return route_table(
+        std::move(routes),
+        [state](const exchange_ptr& exchanged, const route_parameters&) {
+            ep::static_file_or_not_found(state, exchanged);
+        },
+        std::move(preflight));
 }
 
 nlohmann::json describe_routes(const server_config& config) {

@@ -2,6 +2,7 @@
 // docs/daemon.md.
 
 #include <halfway/protocol/limits.hpp>
+#include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/server.hpp>
 
@@ -96,6 +97,16 @@ std::vector<option> make_options() {
                                return "'" + std::string(v) + "' is not a folder";
                            }
                            c.static_dir = folder.string();
+                           return std::string();
+                       }});
+    options.push_back({"cors-origin",
+                       "an origin (scheme://host[:port]) whose pages may call the API, or * for "
+                       "any; repeatable (docs/daemon.md)",
+                       "none", [](server::server_config& c, std::string_view v) {
+                           if (auto e = server::check_cors_origin(v); !e.empty()) {
+                               return e;
+                           }
+                           c.cors_origins.emplace_back(v);
                            return std::string();
                        }});
     options.push_back({"max-header-bytes", "request header bytes (431 past it)",

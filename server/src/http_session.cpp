@@ -207,6 +207,7 @@ void http_session<Protocol>::begin_request() {
     request_id_ = handler_->next_request_id();
     method_ = "-";
     path_ = "-";
+    origin_.clear();
     route_ = "other";
     version_ = 11;
     keep_alive_ = false;
@@ -236,6 +237,7 @@ void http_session<Protocol>::on_read_header(std::size_t header_end) {
         version_ = message.version();
         keep_alive_ = message.keep_alive();
         head_ = message.method() == http::verb::head;
+        origin_ = std::string(message[http::field::origin]);
         if (const auto id = message["X-Request-Id"]; acceptable_request_id(id)) {
             request_id_ = std::string(id);
         }
@@ -468,6 +470,7 @@ void http_session<Protocol>::send(response answer, bool close) {
     response_.version(version_);
     response_.set(http::field::server, settings_->server_header);
     response_.set("X-Request-Id", request_id_);
+    handler_->decorate(origin_, response_);
     // While draining every answer ends its connection, so clients move to another instance.
     response_.keep_alive(keep_alive_ && !close && !handler_->draining());
     if (head_) {

@@ -187,6 +187,7 @@ std::optional<job_store::job_view> job_store::find(const std::string& id, clock:
         view.error = job.outcome->error;
         view.detail = job.outcome->detail;
         view.tessellation = job.outcome->tessellation;
+        view.shading_error = job.outcome->shading_error;
     }
     view.image = job.image;
     return view;

@@ -53,6 +53,9 @@ response image_response(const image_answer& image, unsigned version) {
     if (!image.tessellation.empty()) {
         answer.set(tessellation_header, image.tessellation);
     }
+    if (!image.shading_error.empty()) {
+        answer.set(shading_error_header, image.shading_error);
+    }
     answer.body() = std::string(image.bytes);
     answer.prepare_payload();
     return answer;

@@ -48,8 +48,10 @@ bool match_pattern(std::string_view pattern, std::string_view path, route_parame
     }
 }
 
-route_table::route_table(std::vector<route> routes, route_handler fallback)
-    : routes_(std::move(routes)), fallback_(std::move(fallback)) {}
+route_table::route_table(std::vector<route> routes, route_handler fallback,
+                         preflight_handler preflight)
+    : routes_(std::move(routes)), fallback_(std::move(fallback)), preflight_(std::move(preflight)) {
+}
 
 std::optional<route_table::match> route_table::find(std::string_view path) const {
     for (const auto& candidate : routes_) {
@@ -80,6 +82,10 @@ void route_table::dispatch(const exchange_ptr& request) const {
     }
     const auto& served = *found->matched;
     request->label(served.label);
+    if (request->method() == http::verb::options && preflight_) {
+        preflight_(request, served);
+        return;
+    }
     const auto& methods = served.methods;
     if (std::find(methods.begin(), methods.end(), request->method()) == methods.end()) {
         auto answer = problem_response(protocol::error_code::method_not_allowed,

@@ -394,6 +394,8 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                     // with the answer (the Halfway-Tessellation header, the job's status).
                     outcome.tessellation =
                         renderer::describe(renderer::resolve_auto_tessellation(job->scene));
+                    outcome.shading_error =
+                        renderer::describe(renderer::predict_shading_error(job->scene));
                     const std::size_t programs_before = scene_renderer->cached_program_count();
                     // Stop as soon as the job is no longer this worker's to answer: someone else
                     // ended its ticket (its client went away, a deadline timer, a DELETE) or its

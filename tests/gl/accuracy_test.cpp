@@ -504,4 +504,73 @@ TEST_F(Accuracy, AutoTessellationMeetsItsBudget) {
     }
 }
 
+// The Halfway-Error header's prediction (renderer::predict_shading_error) against the error
+// measured on the ray-cast truth, for the accuracy suite's scenes: the default scene at fixed
+// tessellations in both shading modes, and the "auto" scenes above. The stated tolerance
+// (docs/protocol.md, docs/accuracy.md): the prediction bounds the measurement (the max
+// against the 99.9th percentile the budget is judged by, the RMS against the RMSE), and is no
+// looser than 4x it for the max and 8x for the RMS, plus 0.1 level (so a prediction of 255
+// everywhere fails). Measured on llvmpipe: max 1.6x to 3.0x, RMS 1.45x to 6.3x (the fitted
+// fragment maximum is the loose one).
+TEST_F(Accuracy, PredictedShadingErrorBoundsTheMeasuredError) {
+    constexpr double kMaxLooseness = 4;
+    constexpr double kRmsLooseness = 8;
+    constexpr double kFloorLevels = 0.1;
+    const std::string lights = R"("lights": [{"position": [1, 2, 3, 1], "specular": [1, 1, 1]}])";
+    const std::string material =
+        R"("material": {"diffuse": [0.5, 0.4, 0.3], "specular": [0.45, 0.45, 0.45], "shininess": 20})";
+    std::vector<std::string> scenes;
+    for (const char* shading : {"vertex", "fragment"}) {
+        for (const int slices : {32, 64, 256}) {
+            scenes.push_back(std::string(R"({"shading": ")") + shading + R"(", )" + lights +
+                             R"(, "objects": [{"mesh": {"sphere": {"slices": )" +
+                             std::to_string(slices) + R"(, "stacks": )" +
+                             std::to_string(slices / 2) + "}}, " + material + "}]}");
+        }
+        scenes.push_back(
+            std::string(R"({"shading": ")") + shading + R"(", )" + lights +
+            R"(, "objects": [{"mesh": {"sphere": {"slices": "auto", "stacks": "auto"}}, )" +
+            material + "}]}");
+        scenes.push_back(std::string(R"({"shading": ")") + shading +
+                         R"(", "camera": {"eye": [0, 2, 2.5]}, )" + lights +
+                         R"(, "objects": [{"mesh": {"torus": {"slices": 96, "stacks": 48}}, )" +
+                         material + "}]}");
+    }
+    for (const auto& text : scenes) {
+        SCOPED_TRACE(text);
+        auto scene = parse(text);
+        const auto predicted = renderer::predict_shading_error(scene);
+        ASSERT_TRUE(predicted.has_value());
+        renderer::resolve_auto_tessellation(scene);
+        EXPECT_EQ(renderer::describe(renderer::predict_shading_error(scene)),
+                  renderer::describe(predicted))
+            << "the prediction is the same before and after \"auto\" is resolved";
+        const auto stats = against_truth(scene);
+        if (std::getenv("HALFWAY_ACCURACY_VERBOSE") != nullptr) {
+            std::printf("  predicted %s, measured p999 %.3g max %.3g rmse %.3g\n",
+                        renderer::describe(predicted).c_str(), stats.p999_levels,
+                        stats.max_abs_levels, stats.rmse_levels);
+        }
+        EXPECT_LE(stats.p999_levels, predicted->max_levels) << stats.summary();
+        EXPECT_LE(stats.rmse_levels, predicted->rms_levels) << stats.summary();
+        EXPECT_LE(predicted->max_levels, kMaxLooseness * stats.p999_levels + kFloorLevels)
+            << stats.summary();
+        EXPECT_LE(predicted->rms_levels, kRmsLooseness * stats.rmse_levels + kFloorLevels)
+            << stats.summary();
+    }
+}
+
+// No predictor for an explicit mesh; a box shaded per fragment is exact.
+TEST(PredictedShadingError, UnknownForAnExplicitMeshAndZeroForAFragmentShadedBox) {
+    const auto mesh = test::parse_valid_scene(
+        R"({"objects": [{"mesh": {"positions": [0, 0, 0, 1, 0, 0, 0, 1, 0], "triangles": [0, 1, 2]}}]})");
+    EXPECT_EQ(renderer::describe(renderer::predict_shading_error(mesh)), "unknown");
+    const auto box =
+        test::parse_valid_scene(R"({"shading": "fragment", "objects": [{"mesh": {"box": {}}}]})");
+    EXPECT_EQ(renderer::describe(renderer::predict_shading_error(box)), "max=0, rms=0");
+    const auto gouraud_box =
+        test::parse_valid_scene(R"({"shading": "vertex", "objects": [{"mesh": {"box": {}}}]})");
+    EXPECT_EQ(renderer::describe(renderer::predict_shading_error(gouraud_box)), "unknown");
+}
+
 } // namespace

@@ -1231,6 +1231,121 @@ def check_geometry_caches(binary, halfway, scratch):
         daemon.stop()
 
 
+HALFWAY_ERROR = re.compile(r"max=(\d+(?:\.\d+)?(?:e[+-]?\d+)?), rms=(\d+(?:\.\d+)?(?:e[+-]?\d+)?)")
+
+
+def check_shading_error_header(daemon, default_scene):
+    """Halfway-Error on every image answer: a prediction for primitives (rendered, cached, and a
+    job's image alike), "unknown" for an explicit mesh."""
+    status, headers, _ = daemon.render(default_scene)
+    value = headers.get("halfway-error", "")
+    match = HALFWAY_ERROR.fullmatch(value)
+    check(status == 200 and match is not None, "Halfway-Error: max=..., rms=... on a render",
+          value)
+    if match:
+        check(float(match.group(2)) <= float(match.group(1)),
+              "Halfway-Error: rms <= max", value)
+    status, headers, _ = daemon.render(default_scene)
+    check(headers.get("halfway-error") == value,
+          f"Halfway-Error: the same on a second answer ({headers.get('halfway-cache')})",
+          headers.get("halfway-error"))
+    mesh = json.loads(default_scene)
+    mesh["objects"][0]["mesh"] = {"positions": [0, 0, 0, 1, 0, 0, 0, 1, 0], "triangles": [0, 1, 2]}
+    status, headers, body = daemon.render(json.dumps(mesh))
+    check(status == 200 and headers.get("halfway-error") == "unknown",
+          "Halfway-Error: unknown for an explicit mesh", f"{status} {headers.get('halfway-error')} {body[:200]}")
+    _, _, created = post_job(daemon, default_scene)
+    job_id = created.get("id", "0" * 32)
+    wait_for_job(daemon, job_id)
+    status, headers, _ = daemon.request("GET", f"/v1/jobs/{job_id}/image")
+    check(status == 200 and headers.get("halfway-error") == value,
+          "Halfway-Error: on a job's image too", f"{status} {headers.get('halfway-error')}")
+
+
+CORS_EXPOSED = {"server-timing", "etag", "halfway-error", "halfway-cache", "location",
+                "retry-after"}
+
+
+def check_cors(binary, default_scene):
+    """--cors-origin: off by default; a listed origin gets Allow-Origin and Expose-Headers, one
+    not listed gets neither; * allows any; OPTIONS is the preflight, from the route table."""
+    json_post = {"Content-Type": "application/json"}
+    allowed, other = "http://editor.example:8000", "https://elsewhere.example"
+    daemon = Daemon(binary, "--workers=1")
+    try:
+        status, headers, _ = daemon.render(default_scene, {"Origin": allowed})
+        check(status == 200 and not any(h.startswith("access-control-") for h in headers)
+              and "vary" not in headers,
+              "CORS off by default: no Access-Control-* and no Vary", headers)
+        status, headers, _ = daemon.request("OPTIONS", "/v1/render", headers={
+            "Origin": allowed, "Access-Control-Request-Method": "POST"})
+        check(status == 405, "CORS off by default: OPTIONS is 405", status)
+    finally:
+        daemon.stop()
+    bad = subprocess.run([binary, "--cors-origin", "http://a.example/path"], capture_output=True,
+                         timeout=30)
+    check(bad.returncode == 2 and b"cors-origin" in bad.stderr,
+          "--cors-origin with a path: exit 2 naming the flag", bad.stderr[-200:])
+    daemon = Daemon(binary, "--workers=1", "--cors-origin", allowed,
+                    "--cors-origin=http://second.example")
+    try:
+        status, headers, _ = daemon.render(default_scene, {"Origin": allowed})
+        exposed = {h.strip().lower() for h in
+                   headers.get("access-control-expose-headers", "").split(",")}
+        check(status == 200 and headers.get("access-control-allow-origin") == allowed,
+              "CORS: a listed origin is echoed in Access-Control-Allow-Origin", headers)
+        check(CORS_EXPOSED <= exposed, "CORS: Expose-Headers has the headers a page reads",
+              sorted(CORS_EXPOSED - exposed))
+        check("Origin" in headers.get("vary", ""), "CORS: Vary: Origin", headers.get("vary"))
+        status, headers, _ = daemon.request("GET", "/healthz",
+                                            headers={"Origin": "http://second.example"})
+        check(headers.get("access-control-allow-origin") == "http://second.example",
+              "CORS: the second --cors-origin is allowed too", headers)
+        status, headers, _ = daemon.render(default_scene, {"Origin": other})
+        check(status == 200 and "access-control-allow-origin" not in headers
+              and "Origin" in headers.get("vary", ""),
+              "CORS: an origin not listed gets no Allow-Origin (but Vary: Origin)", headers)
+        # A problem document is readable cross-origin too (the page shows its errors[]).
+        status, headers, _ = daemon.request("POST", "/v1/render", b"{",
+                                            dict(json_post, Origin=allowed))
+        check(status == 400 and headers.get("access-control-allow-origin") == allowed,
+              "CORS: a 400 problem answer carries Allow-Origin", f"{status} {headers}")
+        status, headers, body = daemon.request("OPTIONS", "/v1/render", headers={
+            "Origin": allowed, "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "content-type, halfway-deadline-ms"})
+        methods = {m.strip() for m in headers.get("access-control-allow-methods", "").split(",")}
+        requested = {h.strip().lower() for h in
+                     headers.get("access-control-allow-headers", "").split(",")}
+        check(status == 204 and body == b"", "CORS preflight: 204, no body", status)
+        check(methods == {"POST"}, "CORS preflight: Allow-Methods is the route's", methods)
+        check({"content-type", "halfway-deadline-ms", "if-none-match"} <= requested,
+              "CORS preflight: Allow-Headers has what the page sends", requested)
+        check(headers.get("access-control-max-age", "").isdigit(), "CORS preflight: Max-Age",
+              headers.get("access-control-max-age"))
+        check(headers.get("access-control-allow-origin") == allowed,
+              "CORS preflight: Allow-Origin", headers)
+        status, headers, _ = daemon.request("OPTIONS", "/v1/jobs/0123/image", headers={
+            "Origin": allowed, "Access-Control-Request-Method": "GET"})
+        allow = {m.strip() for m in headers.get("allow", "").split(",")}
+        check(status == 204 and allow == {"GET", "HEAD", "OPTIONS"},
+              "CORS preflight: Allow of a templated route from the route table", headers)
+        status, headers, _ = daemon.request("OPTIONS", "/v1/render", headers={
+            "Origin": other, "Access-Control-Request-Method": "POST"})
+        check("access-control-allow-origin" not in headers,
+              "CORS preflight from an origin not listed: no Allow-Origin", headers)
+        status, _, _ = daemon.request("OPTIONS", "/no/such/route", headers={"Origin": allowed})
+        check(status == 404, "CORS preflight of no route: 404", status)
+    finally:
+        daemon.stop()
+    daemon = Daemon(binary, "--workers=1", "--cors-origin=*")
+    try:
+        status, headers, _ = daemon.request("GET", "/v1/info", headers={"Origin": other})
+        check(headers.get("access-control-allow-origin") == "*",
+              "CORS with *: any origin, Allow-Origin *", headers)
+    finally:
+        daemon.stop()
+
+
 def check_static(binary, default_scene, scratch):
     web = os.path.join(ROOT, "clients", "web")
     with open(os.path.join(web, "index.html"), "rb") as file:
@@ -1296,12 +1411,14 @@ def main():
         daemon = Daemon(binary, "--workers=1")
         try:
             check_basics(daemon, halfway, default_scene, scratch)
+            check_shading_error_header(daemon, default_scene)
         finally:
             check(daemon.stop() == 0, "daemon exits 0 on SIGTERM")
             if failed:
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-4000:])
         check_body_limit_and_workers(binary, halfway, default_scene, scratch)
         check_static(binary, default_scene, scratch)
+        check_cors(binary, default_scene)
         check_jobs(binary, halfway, default_scene, scratch)
         check_retention(binary, halfway, scratch)
         check_deadlines_and_disconnect(binary, halfway, default_scene, scratch)

@@ -161,7 +161,8 @@ void job_image(const state_ptr& state, const exchange_ptr& request, std::string_
                         .timing = server_timing({{"queue", found->queue_ms.value_or(0)},
                                                  {"render", found->render_ms.value_or(0)},
                                                  {"encode", found->encode_ms.value_or(0)}}),
-                        .tessellation = found->tessellation},
+                        .tessellation = found->tessellation,
+                        .shading_error = found->shading_error},
                        version));
 }
 

@@ -89,7 +89,7 @@ private:
                 // finds the image in one place or the other.
                 results->insert(etag,
                                 {std::make_shared<const std::string>(bytes_of(outcome->bytes)),
-                                 outcome->tessellation});
+                                 outcome->tessellation, outcome->shading_error});
             }
             // A deadline is the leader's own; the followers' may be later.
             lead->land(outcome->error == protocol::error_code::deadline_exceeded ? nullptr
@@ -186,7 +186,8 @@ private:
                                       .format = format_,
                                       .etag = etag_,
                                       .timing = std::move(timing),
-                                      .tessellation = outcome.tessellation},
+                                      .tessellation = outcome.tessellation,
+                                      .shading_error = outcome.shading_error},
                                      request_->version());
         answer.set(cache_header, cache);
         return answer;
@@ -242,7 +243,8 @@ void render(const state_ptr& state, const exchange_ptr& request) {
                                 .format = accepted.format,
                                 .etag = accepted.etag,
                                 .timing = server_timing({{"cache", request->elapsed_ms()}}),
-                                .tessellation = hit->tessellation},
+                                .tessellation = hit->tessellation,
+                                .shading_error = hit->shading_error},
                                version);
             answer.set(cache_header, "hit");
             request->respond(std::move(answer));

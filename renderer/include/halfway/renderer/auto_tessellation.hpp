@@ -20,6 +20,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,5 +60,26 @@ std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scen
 // "objects/0=146x73;predicted=0.81;max_error=1" for each choice, separated by ", ": the
 // Halfway-Tessellation response header and the CLI's stderr line.
 std::string describe(const std::vector<tessellation_choice>& choices);
+
+// The shading error, in 8-bit levels, the predictor expects of a whole frame: the worst of
+// its objects' predicted maxima, and the largest of their predicted RMS (the image's RMS is a
+// mean of theirs weighted by area, so no larger). The RMS takes the fitted or measured maximum
+// and the shape of the error on the reference grid, sampled as the shader shades it, weighted
+// by area on screen. Both include the predictor's 1.5 margin, and like the metric leave the
+// silhouettes apart: a tessellation too coarse for its silhouette (which "auto" never chooses)
+// still has its shading error predicted.
+struct shading_error_prediction {
+    double max_levels = 0;
+    double rms_levels = 0;
+};
+
+// The prediction of the frame `scene` renders ("auto" counts as they will be chosen); nullopt
+// when an object has no predictor: an explicit mesh, a cylinder or a cone, and a box or a plane
+// under vertex shading. A box or a plane shaded per fragment is exact (0).
+std::optional<shading_error_prediction> predict_shading_error(const protocol::scene& scene);
+
+// "max=0.81, rms=0.2", or "unknown" where nothing is predicted: the Halfway-Error response
+// header.
+std::string describe(const std::optional<shading_error_prediction>& predicted);
 
 } // namespace halfway::renderer

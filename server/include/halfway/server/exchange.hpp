@@ -110,6 +110,13 @@ public:
     virtual void handle(exchange_ptr request) const = 0;
     // An answer is about to be written: `route` is the label the handler gave (or "other").
     virtual void answered(std::string_view route, unsigned status, double ms) const = 0;
+    // Every answer, whatever wrote it (a route, screen(), the transport's own refusals), just
+    // before it is written: headers that depend on the request's Origin (empty when it had
+    // none, or its headers could not be read), such as CORS's.
+    virtual void decorate(std::string_view origin, response& answer) const {
+        (void)origin;
+        (void)answer;
+    }
     // The connections being served went up (+1, one admitted) or down (-1, one ended): the
     // halfway_connections gauge. A connection refused past max_connections is never counted.
     virtual void connections_changed(int change) const = 0;

@@ -55,6 +55,7 @@ public:
         std::string detail;
         std::shared_ptr<const std::string> image; // done only
         std::string tessellation;                 // what "auto" chose, once rendered
+        std::string shading_error;                // its Halfway-Error, once rendered
     };
 
     enum class delete_result { not_found, cancelled, removed };

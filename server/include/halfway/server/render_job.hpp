@@ -32,6 +32,8 @@ struct job_outcome {
     std::uint32_t geometry_cache_misses = 0;
     // What "auto" tessellation chose (renderer::describe); empty when the scene has none.
     std::string tessellation;
+    // The Halfway-Error of the frame: the predicted shading error, or "unknown".
+    std::string shading_error;
 };
 
 // One validated scene waiting for a worker. Validation happened on the I/O thread before the

@@ -18,6 +18,9 @@ namespace halfway::server {
 
 // What "auto" slices and stacks became: "objects/0=146x73;predicted=0.81;max_error=1".
 inline constexpr std::string_view tessellation_header = "Halfway-Tessellation";
+// The shading error predicted for the image, in 8-bit levels: "max=0.81, rms=0.2", or
+// "unknown" where an object has no predictor (renderer::predict_shading_error).
+inline constexpr std::string_view shading_error_header = "Halfway-Error";
 // "hit" when a /v1/render was answered from the result cache, "miss" when it was rendered,
 // "joined" when it shared an identical render in flight.
 inline constexpr std::string_view cache_header = "Halfway-Cache";
@@ -39,13 +42,15 @@ response json_response(http::status status, const nlohmann::json& body, unsigned
 response text_response(std::string_view body, std::string_view content_type, unsigned version);
 
 // What every image answer carries: the bytes, their media type, the strong ETag, the
-// Server-Timing, and the tessellation "auto" chose (when there was any).
+// Server-Timing, the tessellation "auto" chose (when there was any) and the predicted shading
+// error.
 struct image_answer {
     std::string_view bytes;
     renderer::image_format format = renderer::image_format::png;
     std::string_view etag;
     std::string timing;
     std::string_view tessellation;
+    std::string_view shading_error;
 };
 response image_response(const image_answer& image, unsigned version);
 

@@ -25,7 +25,8 @@ public:
 
     struct entry {
         std::shared_ptr<const std::string> image;
-        std::string tessellation; // the Halfway-Tessellation of the render, if any
+        std::string tessellation;  // the Halfway-Tessellation of the render, if any
+        std::string shading_error; // its Halfway-Error
     };
 
     explicit result_cache(std::uint64_t budget_bytes) : budget_(budget_bytes) {}

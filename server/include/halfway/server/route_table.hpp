@@ -17,6 +17,9 @@ struct route_parameters {
 };
 
 using route_handler = std::function<void(const exchange_ptr&, const route_parameters&)>;
+struct route;
+// Answers OPTIONS on a route (a CORS preflight) from what the route serves.
+using preflight_handler = std::function<void(const exchange_ptr&, const route&)>;
 
 // One route: the methods it serves, its path pattern, its /metrics label and its handler.
 // A pattern is literal segments and "{name}" segments, each of which matches one non-empty
@@ -34,8 +37,10 @@ struct route {
 class route_table {
 public:
     // `fallback`: for a path no route matches (static files, else 404); it labels the
-    // request itself.
-    route_table(std::vector<route> routes, route_handler fallback);
+    // request itself. `preflight`: OPTIONS on a route, when set (else OPTIONS is 405 like any
+    // method the route does not list).
+    route_table(std::vector<route> routes, route_handler fallback,
+                preflight_handler preflight = {});
 
     void dispatch(const exchange_ptr& request) const;
 
@@ -54,6 +59,7 @@ public:
 private:
     std::vector<route> routes_;
     route_handler fallback_;
+    preflight_handler preflight_;
 };
 
 // Whether `path` matches `pattern`; the {id} segment's text goes into `parameters`.

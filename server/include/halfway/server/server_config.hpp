@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace halfway::server {
 
@@ -57,6 +58,11 @@ struct server_config {
     std::uint32_t inject_alloc_fault_every = 0;
     std::uint32_t inject_encode_fault_every = 0;
     std::uint32_t inject_complete_fault_every = 0;
+
+    // --cors-origin (repeatable): the origins whose pages may call the API from a browser,
+    // "scheme://host[:port]" or "*" for any; empty: no CORS headers, and OPTIONS is 405.
+    std::vector<std::string> cors_origins;
+
 
     // --static: the web front-end's folder, canonical (every symlink resolved); empty: none,
     // and "/" is 404.
