@@ -16,6 +16,7 @@ packages=(
     python3 python3-jsonschema
     clang-format-14
     clang-14 libclang-rt-14-dev
+    chromium nodejs npm
 )
 
 log() { printf '==> %s\n' "$*" >&2; }
@@ -23,6 +24,10 @@ log() { printf '==> %s\n' "$*" >&2; }
 install_missing() {
     local missing=()
     for package in "${packages[@]}"; do
+        # A Node.js that bundles npm (as NodeSource's does) conflicts with Debian's npm.
+        if [ "$package" = npm ] && command -v npm >/dev/null; then
+            continue
+        fi
         if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q 'install ok installed'; then
             missing+=("$package")
         fi
@@ -80,6 +85,12 @@ test)
     check_format
     log "build with warnings as errors"
     build build -DHALFWAY_WERROR=ON
+    # playwright-core for the browser test, exactly as tests/browser/package-lock.json says.
+    if ! cmp -s tests/browser/package-lock.json tests/browser/node_modules/.installed-lock.json; then
+        log "npm ci in tests/browser"
+        npm ci --prefix tests/browser --no-audit --no-fund >/dev/null
+        cp tests/browser/package-lock.json tests/browser/node_modules/.installed-lock.json
+    fi
     log "all tiers"
     ctest --test-dir build --output-on-failure --parallel "$jobs"
     log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer"
