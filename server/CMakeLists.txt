@@ -22,6 +22,7 @@ add_library(halfway_server
     src/job_store.cpp
     src/listener.cpp
     src/metrics.cpp
+    src/probe.cpp
     src/render_flights.cpp
     src/responses.cpp
     src/result_cache.cpp

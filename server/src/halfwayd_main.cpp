@@ -4,6 +4,7 @@
 #include <halfway/protocol/limits.hpp>
 #include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
+#include <halfway/server/probe.hpp>
 #include <halfway/server/server.hpp>
 
 #include <algorithm>
@@ -256,6 +257,9 @@ std::vector<option> make_options() {
 void print_usage(std::ostream& out, const std::vector<option>& options) {
     out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--static DIR] [--LIMIT=N]...\n"
            "       halfwayd --routes    print the route table as JSON and exit\n"
+           "       halfwayd --probe URL [--probe-timeout-ms N]\n"
+           "                            GET URL: exit 0 on a 2xx answer, 1 otherwise (a\n"
+           "                            container HEALTHCHECK without curl; docs/scaling.md)\n"
            "\n"
            "Serves the halfway render API over HTTP/1.1 (docs/daemon.md). Prints\n"
            "'listening on http://ADDR:PORT' as the first line on stdout once accepting.\n"
@@ -275,6 +279,13 @@ void print_usage(std::ostream& out, const std::vector<option>& options) {
 
 int main(int argc, char** argv) {
     const std::vector<std::string> args(argv + 1, argv + argc);
+    // The probe is a client: it reads no HALFWAY_* setting, so the daemon's environment in a
+    // container cannot make its own health check fail.
+    if (std::any_of(args.begin(), args.end(), [](const std::string& arg) {
+            return arg == "--probe" || arg.rfind("--probe=", 0) == 0;
+        })) {
+        return server::probe_command(args, std::cout, std::cerr);
+    }
     const auto options = make_options();
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     server::server_config config;
