@@ -198,6 +198,21 @@ async function main() {
     const orbited = await shownBytes(page);
     check(orbited.equals((await renderDirect(base, JSON.stringify(await sceneOf(page)))).bytes), "the orbited frame is the render of the orbited scene");
 
+    // Shift-drag moves the selected light about the target, the camera stays.
+    const lightBefore = (await sceneOf(page)).lights[0].position;
+    n = await frames(page);
+    await page.keyboard.down("Shift");
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.mouse.down();
+    for (let step = 1; step <= 5; step += 1) await page.mouse.move(box.x + box.width / 2 - step * 15, box.y + box.height / 2);
+    await page.mouse.up();
+    await page.keyboard.up("Shift");
+    await settled(page, n);
+    const moved = await sceneOf(page);
+    check(JSON.stringify(moved.lights[0].position) !== JSON.stringify(lightBefore) && Math.abs(distance(moved.lights[0].position.slice(0, 3)) - distance(lightBefore.slice(0, 3))) < 1e-3,
+      "Shift-drag orbits the selected light", { lightBefore, after: moved.lights[0].position });
+    check(JSON.stringify(moved.camera.eye) === JSON.stringify(eyeAfter), "Shift-drag leaves the camera", moved.camera.eye);
+
     // The keyboard does it too.
     n = await frames(page);
     await page.focus("#stage");
@@ -233,6 +248,15 @@ async function main() {
     await page.fill("#json", JSON.stringify(edited, null, 2));
     await settled(page, n);
     check((await page.inputValue(control("/lights/0/specular"))) === "#0000ff", "editing the JSON moves the controls");
+
+    // Download as EXR: the current scene rendered with Accept: image/x-exr.
+    await page.selectOption("#format", "image/x-exr");
+    const [download] = await Promise.all([page.waitForEvent("download", { timeout: 30000 }), page.click("#download")]);
+    const exrPath = path.join(outDir, "download.exr");
+    await download.saveAs(exrPath);
+    const exr = (await import("node:fs")).readFileSync(exrPath);
+    check(download.suggestedFilename() === "halfway.exr" && exr.readUInt32LE(0) === 20000630, "Download as EXR gives an OpenEXR file", download.suggestedFilename());
+    await page.selectOption("#format", "image/png");
 
     // 5. Fast changes in a row (heavier frames, so renders are in flight when the next is
     // sent): the last frame shown is the render of the last scene.
