@@ -8,16 +8,12 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-# Debian 12 packages the build and the tests need. One list, so `serve` and `test` agree.
-packages=(
-    ca-certificates cmake ninja-build g++ git pkg-config
-    nlohmann-json3-dev libglm-dev libgtest-dev libopenimageio-dev libboost1.81-dev zlib1g-dev libdeflate-dev
-    libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
-    python3 python3-jsonschema
-    clang-format-14
-    clang-14 libclang-rt-14-dev
-    chromium nodejs npm
-)
+# Debian 12 packages the build, the image and the tests need: one list each in docker/, shared
+# with docker/Dockerfile (its build stage installs packages-build.txt, its runtime stage
+# packages-runtime.txt); packages-test.txt is what only the tests and tools need. Add a package
+# to the file it belongs to, not here.
+mapfile -t packages < <(sed 's/#.*//' docker/packages-build.txt docker/packages-runtime.txt \
+    docker/packages-test.txt | tr -s ' \t' '\n' | sed '/^$/d')
 
 log() { printf '==> %s\n' "$*" >&2; }
 

@@ -43,3 +43,21 @@ add_test(NAME shutdown
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_shutdown.py
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(shutdown PROPERTIES LABELS integration TIMEOUT 300)
+
+# What docker/ would do, checked on the host (no Docker engine here): the compose file, the
+# Dockerfile, `nginx -t` on docker/nginx.conf and its numbers against the daemon's defaults, the
+# runtime package list against what halfwayd links and loads, the daemon as the image runs it
+# (unprivileged, the image's environment, its HEALTHCHECK), and halfwayd --probe.
+add_test(NAME container
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_container.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(container PROPERTIES LABELS integration TIMEOUT 300)
+
+# Three replicas behind nginx running docker/nginx.conf, on loopback: synchronous renders while
+# a replica is SIGKILLed and restarted (none fails with the committed retry policy; without it,
+# exactly those in flight on the killed replica).
+add_test(NAME scale_out
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_scale_out.py
+                 $<TARGET_FILE:halfwayd>)
+# Alone: three daemons and nginx under load, and its kill is timed against renders in flight.
+set_tests_properties(scale_out PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)

@@ -1,0 +1,246 @@
+#!/usr/bin/python3
+"""Three halfwayd replicas behind nginx running docker/nginx.conf, on loopback, as
+docs/scaling.md describes them.
+
+usage: check_scale_out.py HALFWAYD
+
+Synchronous renders through nginx while one replica is killed with SIGKILL and restarted:
+- with the committed retry policy (`proxy_next_upstream error timeout http_503 non_idempotent`
+  on /v1/render) no request fails: each one in flight on the killed replica is sent to another
+  (nginx's log shows the two upstreams) and answers 200; every image is byte-identical to the
+  one a single replica rendered for the same scene before the load began; the restarted
+  replica serves again once nginx's fail_timeout has passed.
+- the control, the same file with that one line replaced by nginx's default policy
+  (`proxy_next_upstream error timeout`, which /v1/jobs has): some requests fail (so the kill did
+  hit work in flight), and every failure is a request nginx had sent to the killed replica
+  before the kill (what was in flight there) and nothing else.
+"""
+
+import http.client
+import json
+import os
+import sys
+import tempfile
+import threading
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from scale_out_support import NGINX_CONF, Nginx, Replica  # noqa: E402
+
+RENDER_RETRY = "proxy_next_upstream error timeout http_503 non_idempotent;"
+SCENES = 8
+CLIENTS = 6
+
+passed = 0
+failed = 0
+
+
+def check(condition, what, extra=""):
+    global passed, failed
+    if condition:
+        passed += 1
+    else:
+        failed += 1
+        print(f"FAIL: {what}" + (f" ({extra})" if extra else ""), flush=True)
+    return condition
+
+
+def scene(index):
+    """Tens of ms of llvmpipe each: long enough for a kill to find renders in flight."""
+    return json.dumps({
+        "image": {"width": 256, "height": 256, "samples": 2},
+        "lights": [{"position": [1, 2, 3, 1], "ambient": [0.2, 0.2, 0.2, 1],
+                    "diffuse": [0.3 + 0.08 * index, 0.5, 0.5, 1], "specular": [1, 1, 1, 1]}],
+        "materials": {"gold": {"ambient": [0.2, 0.2, 0.2, 1], "diffuse": [1, 0.8, 0, 1],
+                               "specular": [1, 1, 1, 1], "shininess": 100}},
+        "objects": [{"mesh": {"sphere": {"slices": 128, "stacks": 64}}, "material": "gold"}],
+    }).encode()
+
+
+def post(port, path, body, connection=None, timeout=60):
+    """POST through a kept-alive connection (made anew after a failure); (status, body, conn)."""
+    try:
+        connection = connection or http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+        connection.request("POST", path, body=body, headers={"Content-Type": "application/json"})
+        response = connection.getresponse()
+        data = response.read()
+        if response.getheader("Connection", "").lower() == "close":
+            connection.close()
+            connection = None
+        return response.status, data, connection
+    except (OSError, http.client.HTTPException) as error:
+        if connection:
+            connection.close()
+        return None, str(error).encode(), None
+
+
+def busy(replica):
+    """The replica's busy workers by its /readyz (0 while it is not ready or not there)."""
+    status, body, _ = get(replica.port, "/readyz")
+    return json.loads(body)["report"]["busy_workers"] if status == 200 else 0
+
+
+def get(port, path):
+    try:
+        connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        connection.request("GET", path)
+        response = connection.getresponse()
+        data = response.read()
+        connection.close()
+        return response.status, data, None
+    except (OSError, http.client.HTTPException) as error:
+        return None, str(error).encode(), None
+
+
+def sync_load_with_a_kill(nginx, victim, restart_after=0.5, least=5.0, most=25.0):
+    """CLIENTS threads render through nginx; the victim is SIGKILLed once it is busy and
+    restarted restart_after seconds later; the load goes on for at least `least` seconds and
+    until nginx has sent the restarted victim a request it answered (at most `most`). Returns
+    (answers [(scene, status, body)], kill time, restart time), times as nginx's $msec."""
+    answers = []
+    lock = threading.Lock()
+    stop = threading.Event()
+
+    def client(number):
+        connection = None
+        index = number
+        while not stop.is_set():
+            status, body, connection = post(nginx.port, "/v1/render", scene(index % SCENES),
+                                            connection)
+            with lock:
+                answers.append((index % SCENES, status, body))
+            index += CLIENTS
+        if connection:
+            connection.close()
+
+    threads = [threading.Thread(target=client, args=(n,)) for n in range(CLIENTS)]
+    for thread in threads:
+        thread.start()
+    started = time.monotonic()
+    # SIGKILL while the victim renders: nginx has requests in flight on it.
+    while busy(victim) == 0 and time.monotonic() - started < 10:
+        time.sleep(0.005)
+    victim.kill()
+    killed_at = time.time()
+    time.sleep(restart_after)
+    victim.start()
+    restarted_at = time.time()
+    while time.monotonic() - started < most:
+        if time.monotonic() - started >= least and any(
+                e["upstream"] == victim.address and e["status"] == "200" and
+                float(e["time"]) > restarted_at for e in nginx.log_entries()):
+            break
+        time.sleep(0.2)
+    stop.set()
+    for thread in threads:
+        thread.join(120)
+    return answers, killed_at, restarted_at
+
+
+def check_images(answers, references, what):
+    wrong = [(index, status) for index, status, body in answers
+             if status == 200 and body != references[index]]
+    check(not wrong, f"{what}: every image is byte-identical to a single replica's render of "
+          "its scene", wrong[:5])
+
+
+def check_sync_kill(binary, scratch):
+    replicas = [Replica(binary, f"replica-{n}", ["--workers=1", "--result-cache-bytes=0"],
+                        {"LP_NUM_THREADS": "1"}) for n in (1, 2, 3)]
+    starters = [threading.Thread(target=r.start) for r in replicas]
+    for thread in starters:
+        thread.start()
+    for thread in starters:
+        thread.join()
+    nginx = control = None
+    try:
+        for replica in replicas:
+            if not check(replica.process and replica.process.poll() is None,
+                         f"{replica.name} started"):
+                return
+        references = {}
+        for index in range(SCENES):
+            status, body, _ = post(replicas[0].port, "/v1/render", scene(index))
+            check(status == 200, f"reference render {index} straight from replica-1", status)
+            references[index] = body
+        victim = replicas[1]
+        ports = [r.port for r in replicas]
+
+        # The committed policy: nothing fails.
+        nginx = Nginx(ports, scratch, name="nginx-retry")
+        answers, killed_at, restarted_at = sync_load_with_a_kill(nginx, victim)
+        failures = [(index, status, body[:200]) for index, status, body in answers
+                    if status != 200]
+        check(len(answers) >= 30, "retry on: the load ran", len(answers))
+        check(not failures, "retry on: no request fails while a replica is killed and restarted",
+              failures[:5])
+        check_images(answers, references, "retry on")
+        time.sleep(0.2)
+        entries = [e for e in nginx.log_entries() if e["request"].startswith("POST /v1/render")]
+        retried = [e for e in entries if e["upstream"].startswith(victim.address + ", ")]
+        check(retried and all(e["status"] == "200" for e in retried),
+              "retry on: requests nginx had sent to the killed replica were answered by another",
+              (len(retried), [e["upstream_status"] for e in retried[:5]]))
+        back = [e for e in entries if e["upstream"] == victim.address and e["status"] == "200"
+                and float(e["time"]) > restarted_at]
+        check(back, "retry on: the restarted replica serves again",
+              (restarted_at, len(entries)))
+        by_replica = {r.name: sum(1 for e in entries if e["upstream"].split(", ")[-1] ==
+                                  r.address) for r in replicas}
+        print(f"scale-out: retry on: {len(answers)} renders, 0 failed, {len(retried)} retried "
+              f"off the killed replica, answered by {by_replica}")
+        nginx.stop()
+        nginx = None
+
+        # The control: the same file with /v1/render under nginx's default policy (the one
+        # /v1/jobs has): a request is retried only when it never reached a replica, so what
+        # fails is exactly what was in flight on the killed one.
+        with open(NGINX_CONF) as file:
+            text = file.read()
+        check(text.count(RENDER_RETRY) == 1, "nginx.conf: /v1/render's retry policy is there")
+        control = Nginx(ports, scratch, text=text.replace(RENDER_RETRY, "proxy_next_upstream error timeout;"),
+                        name="nginx-no-retry")
+        time.sleep(1.0)  # the restarted victim settles
+        answers, killed_at, _ = sync_load_with_a_kill(control, victim)
+        failures = [a for a in answers if a[1] != 200]
+        time.sleep(0.2)
+        entries = [e for e in control.log_entries() if e["request"].startswith("POST /v1/render")]
+        failed_entries = [e for e in entries if e["status"] != "200"]
+        check(failures, "no retry once sent: the kill makes requests in flight on the replica fail",
+              len(answers))
+        # In flight: sent to the victim (its only upstream) and begun before the kill ($msec is
+        # the end, $request_time its length; both in ms).
+        in_flight = [e for e in failed_entries if e["upstream"] == victim.address and
+                     float(e["time"]) - float(e["rt"]) <= killed_at + 0.002]
+        check(len(failed_entries) == len(failures) and in_flight == failed_entries,
+              "no retry once sent: every failed request was in flight on the killed replica at the kill",
+              [(e["status"], e["upstream"], float(e["time"]) - float(e["rt"]) - killed_at)
+               for e in failed_entries[:5]])
+        check(all(status == 503 and json.loads(body).get("code") == "queue_full"
+                  for _, status, body in failures),
+              "no retry once sent: a failed request gets nginx's 503 queue_full problem document",
+              [(s, b[:120]) for _, s, b in failures[:3]])
+        check_images(answers, references, "no retry once sent")
+        print(f"scale-out: no retry once sent: {len(answers)} renders, {len(failures)} failed, all in "
+              f"flight on the killed replica")
+    finally:
+        for server in (nginx, control):
+            if server:
+                server.stop()
+        for replica in replicas:
+            replica.stop(30)
+        if failed:
+            for replica in replicas:
+                print(f"--- {replica.name}\n{replica.stderr()[-1500:]}")
+
+
+def main():
+    started = time.monotonic()
+    with tempfile.TemporaryDirectory() as scratch:
+        check_sync_kill(sys.argv[1], scratch)
+    print(f"scale-out: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
