@@ -51,8 +51,9 @@ USER halfway
 EXPOSE 8080
 # /readyz: every worker's canary passed, the queue has room, no drain begun. The probe is
 # halfwayd itself (an HTTP/1.1 GET, exit 0 on 2xx), so the image needs no curl. Shell form so
-# that a changed HALFWAY_PORT is followed.
-HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=3 \
+# that a changed HALFWAY_PORT is followed. Every 30 s: each probe is a process that loads
+# halfwayd's shared libraries (OpenImageIO's tree), about 0.5 s of CPU (docs/scaling.md).
+HEALTHCHECK --interval=30s --timeout=3s --start-period=30s --retries=3 \
     CMD halfwayd --probe "http://127.0.0.1:${HALFWAY_PORT}/readyz" --probe-timeout-ms 2000
 # SIGTERM drains: /readyz 503, the listener closes, running renders finish (at most
 # --drain-timeout-ms, 30 s); give `docker stop` a longer grace (compose: stop_grace_period).

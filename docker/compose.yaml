@@ -21,10 +21,10 @@ x-replica: &replica
     redis:
       condition: service_healthy
   # The image's HEALTHCHECK, restated so that compose shows it: /readyz through halfwayd's own
-  # probe (no curl in the image).
+  # probe (no curl in the image; each run costs about 0.5 s of CPU, hence 30 s).
   healthcheck:
     test: ["CMD", "halfwayd", "--probe", "http://127.0.0.1:8080/readyz", "--probe-timeout-ms", "2000"]
-    interval: 10s
+    interval: 30s
     timeout: 3s
     start_period: 30s
     retries: 3
