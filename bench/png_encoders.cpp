@@ -10,7 +10,7 @@
 //       (under valgrind --tool=callgrind): encode each frame once with each candidate, one
 //       callgrind dump per encoding, named "SCENE|CANDIDATE"
 //
-// The frames: S1, S2 and S4 of bench/standard_scenes.hpp as rendered, "noise" (512² RGB, every
+// The frames: S1 to S4 of bench/standard_scenes.hpp as rendered, "noise" (512² RGB, every
 // sample uniform random: the worst case for deflate) and "S1 + noise" (S1 with every sample
 // moved by -3..3: a dithered or grainy render, no flat regions left). Each candidate is the
 // product's PNG writer (renderer/src/png_writer.hpp: its own chunks, one deflate call over the
@@ -272,7 +272,7 @@ std::string check_with_openimageio(const bytes_t& png_bytes, const frame& f) {
 std::vector<frame> render_frames() {
     renderer::scene_renderer r(renderer::gl_context::create());
     std::vector<frame> frames;
-    for (const char* name : {"s1", "s2", "s4"}) {
+    for (const char* name : {"s1", "s2", "s3", "s4"}) {
         const auto scene = protocol::parse_scene(bench::standard_scene(name).request(0));
         auto rendered = r.render(*scene.value);
         if (!rendered.picture) {

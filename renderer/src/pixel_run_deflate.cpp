@@ -17,6 +17,9 @@ constexpr std::size_t max_match = 258;
 // content of its part of the image (a flat background takes few tokens for many bytes, an
 // object many) at a cost of about 60 to 100 bytes of header each.
 constexpr std::size_t block_tokens = std::size_t{1} << 14;
+// How far ahead of the search the source is asked to fill: small enough to stay in L1/L2 cache
+// from filtering to searching, large enough that the cut matches cost nothing measurable.
+constexpr std::size_t ready_step_bytes = std::size_t{1} << 15;
 constexpr unsigned litlen_symbols = 286;
 constexpr unsigned distance_symbols = 30;
 constexpr unsigned end_of_block = 256;
@@ -74,7 +77,8 @@ const std::array<symbol_and_extra, max_match + 1>& length_table() {
 
 // How many bytes from `a` equal those from `b`, at most `limit`. `b` may overlap `a` from
 // behind: a deflate match copies byte by byte, so comparing in place is what the decoder sees.
-std::size_t match_length(const std::uint8_t* a, const std::uint8_t* b, std::size_t limit) {
+inline __attribute__((always_inline)) std::size_t
+match_length(const std::uint8_t* a, const std::uint8_t* b, std::size_t limit) {
     std::size_t n = 0;
     while (n + 8 <= limit) {
         std::uint64_t x = 0;
@@ -214,19 +218,22 @@ void canonical_codes(const std::uint8_t* lengths, unsigned count, std::uint16_t*
     }
 }
 
+// Copied into a local for each hot loop (see write_block): a local whose address never escapes
+// keeps its fields in registers, where a writer behind a reference would be reloaded after every
+// byte stored, since a byte store may alias anything.
 class bit_writer {
 public:
-    explicit bit_writer(std::vector<std::uint8_t>& out) : out_(out) {}
+    explicit bit_writer(std::vector<std::uint8_t>& out) : out_(&out) {}
 
     // Room for `bytes` more output bytes: put() itself never checks.
     void reserve(std::size_t bytes) {
-        const std::size_t at = static_cast<std::size_t>(cursor_ - out_.data());
-        if (out_.size() - at < bytes + 8) {
-            out_.resize(std::max(out_.size() * 2, at + bytes + 8));
-            cursor_ = out_.data() + at;
+        const std::size_t at = static_cast<std::size_t>(cursor_ - out_->data());
+        if (out_->size() - at < bytes + 8) {
+            out_->resize(std::max(out_->size() * 2, at + bytes + 8));
+            cursor_ = out_->data() + at;
         }
     }
-    void start() { cursor_ = out_.data() + out_.size(); }
+    void start() { cursor_ = out_->data() + out_->size(); }
 
     void put(std::uint32_t value, unsigned bits) {
         buffer_ |= std::uint64_t{value} << count_;
@@ -246,12 +253,11 @@ public:
             buffer_ >>= 8;
             count_ = count_ > 8 ? count_ - 8 : 0;
         }
-        return static_cast<std::size_t>(cursor_ - out_.data());
+        return static_cast<std::size_t>(cursor_ - out_->data());
     }
-    std::size_t used() const { return static_cast<std::size_t>(cursor_ - out_.data()); }
 
 private:
-    std::vector<std::uint8_t>& out_;
+    std::vector<std::uint8_t>* out_;
     std::uint8_t* cursor_ = nullptr;
     std::uint64_t buffer_ = 0;
     unsigned count_ = 0;
@@ -407,24 +413,28 @@ void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, b
                                                                  << code_bits;
         match_distance_bits[k] = static_cast<std::uint8_t>(code_bits + e.extra_bits);
     }
-    for (std::size_t n = 0; n < b.count; ++n) {
-        const std::uint32_t t = b.tokens[n];
+    bit_writer local = bits;
+    const std::uint32_t* tokens = b.tokens.data();
+    for (std::size_t n = 0, count = b.count; n < count; ++n) {
+        const std::uint32_t t = tokens[n];
         if ((t & match_flag) == 0) {
-            bits.put(litlen_codes[t], lengths[t]);
+            local.put(litlen_codes[t], lengths[t]);
             continue;
         }
         const std::uint32_t length = t & 0x1ff;
         const std::uint32_t k = (t >> 9) & 3;
-        bits.put(length_codes[length], length_bits[length]);
-        bits.put(match_distance_codes[k], match_distance_bits[k]);
+        local.put(length_codes[length], length_bits[length]);
+        local.put(match_distance_codes[k], match_distance_bits[k]);
     }
+    bits = local;
     bits.put(litlen_codes[end_of_block], lengths[end_of_block]);
 }
 
 } // namespace
 
 void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t pixel_bytes,
-                       std::size_t row_bytes, std::vector<std::uint8_t>& out) {
+                       std::size_t row_bytes, filtered_source* source,
+                       std::vector<std::uint8_t>& out) {
     out.clear();
     out.reserve(size / 8 + 1024);
     out.push_back(0x78); // CM 8 (deflate), CINFO 7 (32 KiB window)
@@ -448,65 +458,93 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
     bits.start();
     thread_local block b;
     const auto& lengths_of = length_table();
+    // data[0, ready) is final and in the Adler-32; the source is asked for more before a match
+    // could read past `ready`, so the tokens are those of the whole image at once.
+    std::size_t ready = source == nullptr ? size : 0;
+    std::uint32_t adler = source == nullptr ? libdeflate_adler32(1, data, size) : 1;
+    const auto advance = [&](std::size_t at_least) {
+        const std::size_t now_ready = std::min(size, source->make_ready(at_least));
+        adler = libdeflate_adler32(adler, data + ready, now_ready - ready);
+        ready = now_ready;
+    };
     std::size_t i = 0;
     do {
-        b.count = 0;
         b.litlen_freq.fill(0);
         b.distance_freq.fill(0);
-        while (i < size && b.count < block_tokens) {
-            const std::size_t limit = std::min(max_match, size - i);
-            std::size_t best_length = 0;
-            std::size_t best_index = 0;
-            if (distance_count == 3 && i >= distances[2] && limit >= 4) {
-                // The common case, unrolled. Three bytes are compared at once first: most
-                // positions of a detailed region match at no distance, and a full comparison for
-                // each would cost more than all the rest.
-                const std::uint8_t* here = data + i;
-                const std::uint32_t head = load_u24(here);
-                const auto consider = [&](std::size_t k) {
-                    const std::uint8_t* there = here - distances[k];
-                    if (load_u24(there) == head) {
-                        const std::size_t length = match_length(here, there, limit);
-                        if (length > best_length) {
-                            best_length = length;
-                            best_index = k;
-                        }
-                    }
-                };
-                consider(0);
-                if (best_length < limit) {
-                    consider(1);
-                }
-                if (best_length < limit) {
-                    consider(2);
-                }
-            } else {
-                for (std::size_t k = 0; k < distance_count && distances[k] <= i; ++k) {
-                    const std::size_t length =
-                        match_length(data + i, data + i - distances[k], limit);
-                    if (length > best_length) {
-                        best_length = length;
-                        best_index = k;
-                    }
-                }
-            }
+        // Locals, not b's fields, in the loop: see bit_writer.
+        std::uint32_t* const tokens = b.tokens.data();
+        std::uint32_t* const litlen_freq = b.litlen_freq.data();
+        std::uint32_t* const distance_freq = b.distance_freq.data();
+        std::size_t count = 0;
+        const auto emit = [&](std::size_t best_length, std::size_t best_index) {
             if (best_length >= min_match) {
-                b.tokens[b.count++] = match_flag | static_cast<std::uint32_t>(best_index << 9) |
-                                      static_cast<std::uint32_t>(best_length);
-                ++b.litlen_freq[lengths_of[best_length].symbol];
-                ++b.distance_freq[distance_of[best_index].symbol];
+                tokens[count++] = match_flag | static_cast<std::uint32_t>(best_index << 9) |
+                                  static_cast<std::uint32_t>(best_length);
+                ++litlen_freq[lengths_of[best_length].symbol];
+                ++distance_freq[distance_of[best_index].symbol];
                 i += best_length;
             } else {
-                b.tokens[b.count++] = data[i];
-                ++b.litlen_freq[data[i]];
+                tokens[count++] = data[i];
+                ++litlen_freq[data[i]];
                 ++i;
             }
+        };
+        while (i < size && count < block_tokens) {
+            if (ready - i < max_match && ready < size) {
+                advance(i + ready_step_bytes);
+            }
+            // The common case in a loop of its own, unrolled, with no bound to check but the
+            // block's: three distances, all behind i, a whole maximal match ready ahead. Three
+            // bytes are compared at once first: most positions of a detailed region match at no
+            // distance, and a full comparison for each would cost more than all the rest.
+            const std::size_t fast_end = ready >= max_match ? ready - max_match : 0;
+            if (distance_count == 3 && i >= distances[2] && i < fast_end) {
+                const std::size_t d0 = distances[0];
+                const std::size_t d1 = distances[1];
+                const std::size_t d2 = distances[2];
+                while (i < fast_end && count < block_tokens) {
+                    const std::uint8_t* here = data + i;
+                    const std::uint32_t head = load_u24(here);
+                    std::size_t best_length = 0;
+                    std::size_t best_index = 0;
+                    if (load_u24(here - d0) == head) {
+                        best_length = match_length(here, here - d0, max_match);
+                    }
+                    if (best_length < max_match && load_u24(here - d1) == head) {
+                        const std::size_t length = match_length(here, here - d1, max_match);
+                        if (length > best_length) {
+                            best_length = length;
+                            best_index = 1;
+                        }
+                    }
+                    if (best_length < max_match && load_u24(here - d2) == head) {
+                        const std::size_t length = match_length(here, here - d2, max_match);
+                        if (length > best_length) {
+                            best_length = length;
+                            best_index = 2;
+                        }
+                    }
+                    emit(best_length, best_index);
+                }
+                continue;
+            }
+            const std::size_t limit = std::min(max_match, ready - i);
+            std::size_t best_length = 0;
+            std::size_t best_index = 0;
+            for (std::size_t k = 0; k < distance_count && distances[k] <= i; ++k) {
+                const std::size_t length = match_length(data + i, data + i - distances[k], limit);
+                if (length > best_length) {
+                    best_length = length;
+                    best_index = k;
+                }
+            }
+            emit(best_length, best_index);
         }
+        b.count = count;
         write_block(b, distance_of, i >= size, bits);
     } while (i < size);
     const std::size_t length = bits.finish();
     out.resize(length);
-    const std::uint32_t adler = libdeflate_adler32(1, data, size);
     for (int shift = 24; shift >= 0; shift -= 8) {
         out.push_back(static_cast<std::uint8_t>(adler >> shift));
     }

@@ -14,10 +14,21 @@
 
 namespace halfway::renderer::png {
 
-// Appends the zlib stream of `data` to `out`. `pixel_bytes` is the filter's bytes per pixel and
-// `row_bytes` the length of one filtered row including its filter type byte; both only steer the
-// search (any data gives a valid stream). Deterministic: the same input gives the same bytes.
+// Fills `data` as the encoder reaches it, so that each part is filtered, searched and checksummed
+// while it is in cache rather than in three passes over the whole image.
+class filtered_source {
+public:
+    virtual ~filtered_source() = default;
+    // Makes data[0, n) final for some n >= min(at_least, size) and returns n.
+    virtual std::size_t make_ready(std::size_t at_least) = 0;
+};
+
+// Writes the zlib stream of data[0, size) into `out`. `pixel_bytes` is the filter's bytes per
+// pixel and `row_bytes` the length of one filtered row including its filter type byte; both only
+// steer the search (any data gives a valid stream). Without a source all of data is final.
+// Deterministic: the same input gives the same bytes.
 void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t pixel_bytes,
-                       std::size_t row_bytes, std::vector<std::uint8_t>& out);
+                       std::size_t row_bytes, filtered_source* source,
+                       std::vector<std::uint8_t>& out);
 
 } // namespace halfway::renderer::png

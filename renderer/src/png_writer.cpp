@@ -198,17 +198,21 @@ private:
     std::size_t capacity_ = 0;
 };
 
-void filter_rows_into(const std::uint8_t* samples, std::uint32_t width, std::uint32_t height,
-                      std::uint32_t channels, row_filter filter, std::uint8_t* filtered) {
+// Filters rows [first_row, end_row) of the image into `filtered` (each row at its place).
+void filter_row_range(const std::uint8_t* samples, std::uint32_t width, std::uint32_t channels,
+                      row_filter filter, std::size_t first_row, std::size_t end_row,
+                      std::uint8_t* filtered) {
     const std::size_t bpp = channels;
     const std::size_t row_bytes = std::size_t{width} * channels;
     thread_local std::vector<std::uint8_t> zero_row;
-    zero_row.assign(row_bytes, 0);
+    if (first_row == 0) {
+        zero_row.assign(row_bytes, 0);
+    }
     thread_local std::vector<std::uint8_t> trial;
     if (filter == row_filter::per_row) {
         trial.resize(5 * row_bytes);
     }
-    for (std::size_t y = 0; y < height; ++y) {
+    for (std::size_t y = first_row; y < end_row; ++y) {
         const std::uint8_t* row = samples + y * row_bytes;
         const std::uint8_t* above = y == 0 ? zero_row.data() : row - row_bytes;
         std::uint8_t* out = filtered + y * (row_bytes + 1);
@@ -233,6 +237,37 @@ void filter_rows_into(const std::uint8_t* samples, std::uint32_t width, std::uin
     }
 }
 
+void filter_rows_into(const std::uint8_t* samples, std::uint32_t width, std::uint32_t height,
+                      std::uint32_t channels, row_filter filter, std::uint8_t* filtered) {
+    filter_row_range(samples, width, channels, filter, 0, height, filtered);
+}
+
+// The filtered image, made row by row as the frame encoder reaches it.
+class rows_on_demand final : public filtered_source {
+public:
+    rows_on_demand(const std::uint8_t* samples, std::uint32_t width, std::uint32_t height,
+                   std::uint32_t channels, row_filter filter, std::uint8_t* filtered)
+        : samples_(samples), width_(width), height_(height), channels_(channels), filter_(filter),
+          filtered_(filtered), stride_(std::size_t{width} * channels + 1) {}
+
+    std::size_t make_ready(std::size_t at_least) override {
+        const std::size_t rows = std::min<std::size_t>(height_, (at_least + stride_ - 1) / stride_);
+        if (rows > done_) {
+            filter_row_range(samples_, width_, channels_, filter_, done_, rows, filtered_);
+            done_ = rows;
+        }
+        return done_ * stride_;
+    }
+
+private:
+    const std::uint8_t* samples_;
+    std::uint32_t width_, height_, channels_;
+    row_filter filter_;
+    std::uint8_t* filtered_;
+    std::size_t stride_;
+    std::size_t done_ = 0;
+};
+
 struct zlib_stream {
     const std::uint8_t* data = nullptr;
     std::size_t size = 0;
@@ -241,11 +276,12 @@ struct zlib_stream {
 // Deflates `filtered` into a zlib stream in `out`; the error is empty on success.
 std::string deflate_zlib_stream(const std::uint8_t* filtered, std::size_t filtered_size,
                                 std::size_t pixel_bytes, std::size_t row_bytes,
-                                const options& settings, scratch_buffer& out, zlib_stream& stream) {
+                                filtered_source* source, const options& settings,
+                                scratch_buffer& out, zlib_stream& stream) {
     if (settings.engine == deflate_engine::pixel_runs) {
         // Its output grows as it goes (a compressed frame is small): kept like the others.
         thread_local std::vector<std::uint8_t> runs;
-        pixel_run_deflate(filtered, filtered_size, pixel_bytes, row_bytes, runs);
+        pixel_run_deflate(filtered, filtered_size, pixel_bytes, row_bytes, source, runs);
         stream.data = runs.data();
         stream.size = runs.size();
         if (runs.capacity() > scratch_buffer::keep_bytes) {
@@ -323,11 +359,15 @@ result encode(const std::uint8_t* samples, std::uint32_t width, std::uint32_t he
     thread_local scratch_buffer stream_buffer;
     const std::size_t filtered_size = (std::size_t{width} * channels + 1) * height;
     std::uint8_t* filtered = filtered_buffer.get(filtered_size);
-    filter_rows_into(samples, width, height, channels, settings.filter, filtered);
+    // The frame encoder filters as it goes; the libraries take the whole filtered image.
+    rows_on_demand rows(samples, width, height, channels, settings.filter, filtered);
+    if (settings.engine != deflate_engine::pixel_runs) {
+        rows.make_ready(filtered_size);
+    }
     zlib_stream stream;
     out.error =
         deflate_zlib_stream(filtered, filtered_size, channels, std::size_t{width} * channels + 1,
-                            settings, stream_buffer, stream);
+                            &rows, settings, stream_buffer, stream);
     filtered_buffer.release_if_large();
     if (!out.error.empty()) {
         stream_buffer.release_if_large();
