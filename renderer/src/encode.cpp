@@ -1,3 +1,5 @@
+#include "png_writer.hpp"
+
 #include <halfway/renderer/encode.hpp>
 
 #include <OpenImageIO/filesystem.h>
@@ -31,25 +33,26 @@ const format_entry& entry(image_format format) {
     return formats.front();
 }
 
-// zlib level and one fixed row filter for each preset, chosen by bench/png_encode.cpp
-// (docs/rendering.md has the table). libpng's adaptive choice (OpenImageIO's default, filter 0)
-// tries every filter on every row: at level 1 it costs 4x the time of the "up" filter alone
-// for a file 1% larger on the default scene.
-struct png_setting {
-    int level;
-    int filter; // libpng PNG_FILTER_* bits: 16 sub, 32 up
-};
-
-png_setting png_setting_for(protocol::compression_preset preset) {
+// The PNG writer's engine, level and row filter for each preset, chosen by measurement
+// (bench/png_encoders.cpp; docs/performance.md, "PNG encoder"):
+// - fast (the default): the project's own encoder for rendered frames (pixel_run_deflate.hpp)
+//   after the "up" filter: S1 encodes 2.9 times as fast as with the encoder before it
+//   (OpenImageIO + libpng + zlib level 1, "up"; 4.5 times fewer instructions), S2 3.2, S4 4.2
+//   times, for files 1.14, 0.94 and 1.26 times the size; libdeflate level 1 is only 1.2 to 1.3
+//   times as fast on S1 and S2 (and slower on S4) for files 0.7 to 0.78 the size.
+// - balanced: libdeflate level 6 after "sub": the size of zlib level 6 in half its time.
+// - small: zlib level 9 after "sub", as before (libdeflate 9 is faster but up to 5% larger on
+//   S1, libdeflate 12 smaller but 4 times slower).
+png::options png_options_for(protocol::compression_preset preset) {
     switch (preset) {
     case protocol::compression_preset::fast:
-        return {1, 32};
+        return {png::deflate_engine::pixel_runs, 0, png::row_filter::up};
     case protocol::compression_preset::balanced:
-        return {6, 16};
+        return {png::deflate_engine::libdeflate, 6, png::row_filter::sub};
     case protocol::compression_preset::small:
-        return {9, 16};
+        return {png::deflate_engine::zlib, 9, png::row_filter::sub};
     }
-    return {1, 32};
+    return {png::deflate_engine::pixel_runs, 0, png::row_filter::up};
 }
 
 } // namespace
@@ -76,6 +79,19 @@ bool wants_float_samples(image_format format) {
 encoded_image encode(const image& picture, image_format format,
                      protocol::compression_preset compression) {
     encoded_image result;
+    if (format == image_format::png && !picture.is_float()) {
+        if (picture.samples_8bit.size() != picture.sample_count()) {
+            result.error = "the image holds " + std::to_string(picture.samples_8bit.size()) +
+                           " samples, not width x height x channels = " +
+                           std::to_string(picture.sample_count());
+            return result;
+        }
+        auto png_file = png::encode(picture.samples_8bit.data(), picture.width, picture.height,
+                                    picture.channels, png_options_for(compression));
+        result.bytes = std::move(png_file.bytes);
+        result.error = std::move(png_file.error);
+        return result;
+    }
     const format_entry& target = entry(format);
     OIIO::Filesystem::IOVecOutput memory(result.bytes);
     auto output = OIIO::ImageOutput::create(target.extension, &memory);
@@ -99,11 +115,7 @@ encoded_image encode(const image& picture, image_format format,
     // The attribute holds a pointer to the proxy: its value is the address of that pointer.
     OIIO::Filesystem::IOProxy* proxy = &memory;
     spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    if (format == image_format::png) {
-        const png_setting setting = png_setting_for(compression);
-        spec.attribute("png:compressionLevel", setting.level);
-        spec.attribute("png:filter", setting.filter);
-    } else if (format == image_format::exr) {
+    if (format == image_format::exr) {
         spec.attribute("compression",
                        compression == protocol::compression_preset::fast ? "zip" : "piz");
     } else {

@@ -24,9 +24,10 @@ struct encoded_image {
     std::string error; // empty on success
 };
 
-// Encodes into memory through an OpenImageIO IOVecOutput proxy: no temporary file. Pure CPU
-// work, safe on any thread (the GL context is not involved). The same image and options give
-// byte-identical output.
+// Encodes into memory: 8-bit PNG with the project's PNG writer (renderer/src/png_writer.hpp; the
+// preset picks its deflate engine, level and row filter), EXR, TIFF and float PNG through an
+// OpenImageIO IOVecOutput proxy; no temporary file. Pure CPU work, safe on any thread (the GL
+// context is not involved). The same image and options give byte-identical output.
 encoded_image encode(const image& picture, image_format format,
                      protocol::compression_preset compression);
 
