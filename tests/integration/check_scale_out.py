@@ -10,6 +10,8 @@ Synchronous renders through nginx while one replica is killed with SIGKILL and r
   (nginx's log shows the two upstreams) and answers 200; every image is byte-identical to the
   one a single replica rendered for the same scene before the load began; the restarted
   replica serves again once nginx's fail_timeout has passed.
+- a client's X-Request-Id, or nginx's own when it sent none, reaches the replica: the same id
+  in the answer, nginx's log and the replica's log.
 - the control, the same file with that one line replaced by nginx's default policy
   (`proxy_next_upstream error timeout`, which /v1/jobs has): some requests fail (so the kill did
   hit work in flight), and every failure is a request nginx had sent to the killed replica
@@ -19,6 +21,7 @@ Synchronous renders through nginx while one replica is killed with SIGKILL and r
 import http.client
 import json
 import os
+import re
 import sys
 import tempfile
 import threading
@@ -137,6 +140,29 @@ def sync_load_with_a_kill(nginx, victim, restart_after=0.5, least=5.0, most=25.0
     return answers, killed_at, restarted_at
 
 
+def check_request_ids(nginx, replicas):
+    """The client's X-Request-Id reaches the replica (which echoes it); without one, nginx's
+    own id does, so nginx's log and the replica's name the request alike."""
+    for sent in ("scale-out-7", None):
+        connection = http.client.HTTPConnection("127.0.0.1", nginx.port, timeout=60)
+        headers = {"Content-Type": "application/json"}
+        if sent:
+            headers["X-Request-Id"] = sent
+        connection.request("POST", "/v1/render", body=scene(0), headers=headers)
+        response = connection.getresponse()
+        response.read()
+        connection.close()
+        echoed = response.getheader("X-Request-Id", "")
+        time.sleep(0.1)
+        logged = [e["id"] for e in nginx.log_entries()]
+        replica_logs = "".join(r.stderr() for r in replicas)
+        check(response.status == 200 and (echoed == sent if sent else
+                                           re.fullmatch(r"[0-9a-f]{32}", echoed)) and
+              echoed in logged and f"id={echoed}" in replica_logs,
+              f"request id {'from the client' if sent else 'made by nginx'}: forwarded, echoed, "
+              "and the same in nginx's log and the replica's", (response.status, echoed))
+
+
 def check_images(answers, references, what):
     wrong = [(index, status) for index, status, body in answers
              if status == 200 and body != references[index]]
@@ -168,6 +194,7 @@ def check_sync_kill(binary, scratch):
 
         # The committed policy: nothing fails.
         nginx = Nginx(ports, scratch, name="nginx-retry")
+        check_request_ids(nginx, replicas)
         answers, killed_at, restarted_at = sync_load_with_a_kill(nginx, victim)
         failures = [(index, status, body[:200]) for index, status, body in answers
                     if status != 200]
