@@ -11,28 +11,32 @@ TEST(Responses, ServerTimingListsEachMetricWithThreeDecimals) {
               "queue;dur=1.000, render;dur=5.123, encode;dur=0.000");
 }
 
-TEST(Responses, AnImageCarriesItsTypeValidatorTimingAndTessellation) {
+TEST(Responses, AnImageCarriesItsTypeValidatorTimingTessellationAndPredictedError) {
     const auto answer = image_response({.bytes = "PNGDATA",
                                         .format = renderer::image_format::tiff,
                                         .etag = "\"sha256:ab;tiff;halfway-0\"",
                                         .timing = "render;dur=1.000",
-                                        .tessellation = "objects/0=8x4"},
+                                        .tessellation = "objects/0=8x4",
+                                        .shading_error = "max=0.81, rms=0.2"},
                                        11);
     EXPECT_EQ(answer.result(), http::status::ok);
     EXPECT_EQ(answer[http::field::content_type], "image/tiff");
     EXPECT_EQ(answer[http::field::etag], "\"sha256:ab;tiff;halfway-0\"");
     EXPECT_EQ(answer["Server-Timing"], "render;dur=1.000");
     EXPECT_EQ(answer[tessellation_header], "objects/0=8x4");
+    EXPECT_EQ(answer[shading_error_header], "max=0.81, rms=0.2");
     EXPECT_EQ(answer.body(), "PNGDATA");
     EXPECT_EQ(answer[http::field::content_length], "7");
     const auto fixed = image_response({.bytes = "x",
                                        .format = renderer::image_format::png,
                                        .etag = "\"e\"",
                                        .timing = "t",
-                                       .tessellation = {}},
+                                       .tessellation = {},
+                                       .shading_error = "unknown"},
                                       11);
     EXPECT_EQ(fixed[http::field::content_type], "image/png");
     EXPECT_TRUE(fixed[tessellation_header].empty()) << "no header when nothing was automatic";
+    EXPECT_EQ(fixed[shading_error_header], "unknown");
 }
 
 TEST(Responses, NotModifiedRepeatsTheTagWithoutABody) {

@@ -6,7 +6,7 @@ namespace halfway::server {
 namespace {
 
 result_cache::entry image_of(std::size_t bytes) {
-    return {std::make_shared<const std::string>(bytes, 'x'), ""};
+    return {std::make_shared<const std::string>(bytes, 'x'), "", ""};
 }
 
 std::uint64_t charge(const std::string& key, std::size_t bytes) {
@@ -16,11 +16,13 @@ std::uint64_t charge(const std::string& key, std::size_t bytes) {
 TEST(ResultCache, FindsWhatWasInsertedByItsKey) {
     result_cache cache(1 << 20);
     EXPECT_FALSE(cache.find("\"a\""));
-    cache.insert("\"a\"", {std::make_shared<const std::string>("png"), "objects/0=8x4"});
+    cache.insert("\"a\"",
+                 {std::make_shared<const std::string>("png"), "objects/0=8x4", "max=1, rms=0.5"});
     const auto hit = cache.find("\"a\"");
     ASSERT_TRUE(hit);
     EXPECT_EQ(*hit->image, "png");
     EXPECT_EQ(hit->tessellation, "objects/0=8x4");
+    EXPECT_EQ(hit->shading_error, "max=1, rms=0.5");
     EXPECT_FALSE(cache.find("\"b\""));
     EXPECT_EQ(cache.bytes(), charge("\"a\"", 3));
 }
