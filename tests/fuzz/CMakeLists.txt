@@ -40,12 +40,16 @@ if(HALFWAY_FUZZ)
 endif()
 
 # Just the header parsers' source, not halfway::server (no Beast, no Asio), and of the renderer
-# only encode.cpp, for media_type() and format_name() (no GL).
+# only encode.cpp, for media_type() and format_name() (no GL), with the PNG writer it calls
+# (ZLIB::ZLIB is imported per directory; libdeflate's target is GLOBAL in renderer/).
+find_package(ZLIB REQUIRED)
 halfway_add_fuzzer(http_headers
                    SOURCES http_headers_fuzzer.cpp
                            ${PROJECT_SOURCE_DIR}/server/src/http_negotiation.cpp
                            ${PROJECT_SOURCE_DIR}/renderer/src/encode.cpp
-                   LIBS halfway::protocol PkgConfig::OpenImageIO)
+                           ${PROJECT_SOURCE_DIR}/renderer/src/png_writer.cpp
+                           ${PROJECT_SOURCE_DIR}/renderer/src/pixel_run_deflate.cpp
+                   LIBS halfway::protocol PkgConfig::OpenImageIO PkgConfig::libdeflate ZLIB::ZLIB)
 foreach(target fuzz_http_headers_replay fuzz_http_headers)
     if(TARGET ${target})
         target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/server/include
