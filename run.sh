@@ -128,7 +128,7 @@ test)
     # status expected, every job accounted for (bench/soak; its checks proved by --self-test).
     log "soak: 2 minutes of mixed traffic"
     /usr/bin/python3 bench/soak --self-test
-    /usr/bin/python3 bench/soak build/server/halfwayd --seconds 120
+    /usr/bin/python3 bench/soak build/server/halfwayd --seconds 120 --daemon-log build/soak-halfwayd.log
     ;;
 *)
     echo "usage: $0 serve|test" >&2
