@@ -21,8 +21,11 @@ add_library(halfway_server
     src/job_queue.cpp
     src/job_store.cpp
     src/listener.cpp
+    src/local_job_service.cpp
     src/metrics.cpp
     src/probe.cpp
+    src/redis_client.cpp
+    src/redis_job_service.cpp
     src/render_flights.cpp
     src/responses.cpp
     src/result_cache.cpp
@@ -36,7 +39,11 @@ add_library(halfway::server ALIAS halfway_server)
 target_include_directories(halfway_server PUBLIC include PRIVATE src)
 # Boost::headers is an imported target, so its include directory is a SYSTEM one and Beast's own
 # warnings never meet -Werror.
-target_link_libraries(halfway_server PUBLIC halfway::renderer Boost::headers Threads::Threads)
+# hiredis (Debian's libhiredis-dev): the shared job store's client (redis_client.hpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(hiredis REQUIRED IMPORTED_TARGET hiredis)
+target_link_libraries(halfway_server PUBLIC halfway::renderer Boost::headers Threads::Threads
+                                     PRIVATE PkgConfig::hiredis)
 target_compile_definitions(halfway_server PUBLIC BOOST_ASIO_NO_DEPRECATED
                                           PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
 halfway_target_defaults(halfway_server)

@@ -32,6 +32,10 @@ constexpr std::array table{
     // The scene is valid but its predicted render cost (renderer/render_cost.hpp) is past
     // halfwayd's --max-render-cost: 422, the request is understood and refused as it stands.
     error_code_info{error_code::too_costly, "too_costly", "Too costly", 422},
+    // halfwayd --job-store names a shared store (Redis) that cannot be reached: /v1/jobs cannot
+    // be served by this replica now, while /v1/render still is.
+    error_code_info{error_code::job_store_unavailable, "job_store_unavailable",
+                    "Job store unavailable", 503},
 };
 
 constexpr bool table_follows_enum() {

@@ -1,8 +1,11 @@
 #include <halfway/server/app_state.hpp>
+#include <halfway/server/local_job_service.hpp>
+#include <halfway/server/redis_job_service.hpp>
 
 #include <algorithm>
 #include <cstdio>
 #include <random>
+#include <unistd.h>
 
 namespace halfway::server {
 
@@ -25,13 +28,21 @@ worker_options worker_options_of(const server_config& config) {
     return options;
 }
 
+std::string instance_name(const server_config& config) {
+    if (!config.instance.empty()) {
+        return config.instance;
+    }
+    char host[256] = {};
+    if (::gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') {
+        std::snprintf(host, sizeof host, "halfwayd");
+    }
+    return std::string(host) + "-" + std::to_string(::getpid());
+}
+
 } // namespace
 
 app_state::app_state(server_config configuration)
-    : config(std::move(configuration)),
-      jobs({.retention = std::chrono::seconds(config.limits.result_retention_s),
-            .bytes = config.limits.result_retention_bytes},
-           metrics),
+    : config(std::move(configuration)), instance(instance_name(config)),
       results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
       queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
                               .cost_ms = config.max_queued_cost_ms,
@@ -42,9 +53,20 @@ app_state::app_state(server_config configuration)
     char prefix[9];
     std::snprintf(prefix, sizeof prefix, "%08x", static_cast<unsigned>(entropy()));
     id_prefix_ = prefix;
+    const job_store::budget retention{.retention =
+                                          std::chrono::seconds(config.limits.result_retention_s),
+                                      .bytes = config.limits.result_retention_bytes};
+    if (config.job_store.empty()) {
+        jobs = std::make_unique<local_job_service>(retention, queue, metrics, renders_in_flight,
+                                                   draining);
+    } else {
+        jobs = std::make_unique<redis_job_service>(*this, retention);
+    }
 }
 
 app_state::~app_state() {
+    // First: the shared store's thread pushes into the queue and posts to the parsers.
+    jobs->stop();
     // Before the members go: the workers' destructor joins threads that wait in pop() until
     // the queue is closed (a daemon that fails to bind ends here without any drain).
     queue.close();
@@ -63,7 +85,8 @@ std::string app_state::next_request_id() {
 }
 
 bool app_state::ready() const {
-    return !draining.load() && workers.ready_count() == workers.size() && !queue.full();
+    return !draining.load() && workers.ready_count() == workers.size() && !queue.full() &&
+           !jobs->unavailable_reason();
 }
 
 } // namespace halfway::server

@@ -5,6 +5,7 @@
 #include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/probe.hpp>
+#include <halfway/server/redis_client.hpp>
 #include <halfway/server/server.hpp>
 
 #include <algorithm>
@@ -137,6 +138,8 @@ std::vector<option> make_options() {
         {"drain-timeout-ms", &server::server_config::drain_timeout},
         {"canary-interval-ms", &server::server_config::canary_interval},
         {"render-timeout-ms", &server::server_config::render_timeout},
+        {"job-store-timeout-ms", &server::server_config::job_store_timeout},
+        {"claim-after-ms", &server::server_config::claim_after},
     };
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",
@@ -213,6 +216,44 @@ std::vector<option> make_options() {
          std::to_string(defaults.parse_threads), [](server::server_config& c, std::string_view v) {
              return parse_number(v, c.parse_threads, 1u);
          }});
+    options.push_back({"job-store",
+                       "redis://[[USER]:PASSWORD@]HOST[:PORT][/DB]: /v1/jobs shared by every "
+                       "replica through Redis (docs/scaling.md); empty: in this process",
+                       "empty", [](server::server_config& c, std::string_view v) {
+                           if (!v.empty()) {
+                               if (auto parsed = server::parse_redis_url(v); !parsed.endpoint) {
+                                   return parsed.error;
+                               }
+                           }
+                           c.job_store = std::string(v);
+                           return std::string();
+                       }});
+    options.push_back({"instance", "this replica's name in logs, metrics and job records",
+                       "HOST-PID", [](server::server_config& c, std::string_view v) {
+                           c.instance = std::string(v);
+                           return std::string();
+                       }});
+    options.push_back({"max-deliveries",
+                       "with --job-store: a job handed to renderers this many times without "
+                       "being finished fails (render_failed) instead of being claimed again",
+                       std::to_string(defaults.max_deliveries),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.max_deliveries, std::uint32_t{1});
+                       }});
+    options.push_back({"job-stream-max-length",
+                       "with --job-store: jobs queued or running over all replicas (503 "
+                       "queue_full past it)",
+                       std::to_string(defaults.job_stream_max_length),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.job_stream_max_length, std::uint64_t{1});
+                       }});
+    options.push_back({"job-stream-max-bytes",
+                       "with --job-store: scene bytes of the jobs queued or running over all "
+                       "replicas (503 queue_full past it)",
+                       std::to_string(defaults.job_stream_max_bytes),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.job_stream_max_bytes, std::uint64_t{1});
+                       }});
     using counter = std::uint32_t server::server_config::*;
     const std::tuple<const char*, const char*, counter> faults[] = {
         {"inject-context-loss-every",

@@ -151,6 +151,24 @@ void metrics_registry::count_single_flight(bool joined) {
     ++(joined ? flight_joins_ : flight_leads_);
 }
 
+void metrics_registry::count_job_claimed() {
+    std::lock_guard lock(mutex_);
+    ++jobs_claimed_;
+}
+
+void metrics_registry::count_deliveries_exhausted() {
+    std::lock_guard lock(mutex_);
+    ++deliveries_exhausted_;
+}
+
+void metrics_registry::observe_job_store_round_trip(double ms, bool ok) {
+    std::lock_guard lock(mutex_);
+    job_store_round_trip_.observe(ms);
+    if (!ok) {
+        ++job_store_errors_;
+    }
+}
+
 void metrics_registry::write_histogram(std::string& out, std::string_view name,
                                        std::string_view help, const histogram& values) {
     write_header(out, name, "histogram", help);
@@ -234,6 +252,41 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_histogram(out, "halfway_request_ms",
                     "Time from a request's headers to its answer being queued for writing, in ms.",
                     request_);
+
+    write_header(out, "halfway_instance_info", "gauge",
+                 "This replica (--instance) and where its /v1/jobs live (job_store: memory or "
+                 "redis); always 1.");
+    write_sample(out, "halfway_instance_info",
+                 "instance=\"" + escape_label(gauges.instance) + "\",job_store=\"" +
+                     escape_label(gauges.job_store) + "\"",
+                 "1");
+    write_header(out, "halfway_jobs_claimed_total", "counter",
+                 "Jobs this replica claimed from another replica that held them past "
+                 "--claim-after-ms without renewing its claim (it died or stalled).");
+    write_sample(out, "halfway_jobs_claimed_total", "", std::to_string(jobs_claimed_));
+    write_header(out, "halfway_jobs_deliveries_exhausted_total", "counter",
+                 "Jobs this replica failed instead of rendering: handed to renderers "
+                 "--max-deliveries times already, none of which finished them.");
+    write_sample(out, "halfway_jobs_deliveries_exhausted_total", "",
+                 std::to_string(deliveries_exhausted_));
+    write_header(out, "halfway_job_store_errors_total", "counter",
+                 "Round trips to the shared job store that failed (refused, reset, timed out).");
+    write_sample(out, "halfway_job_store_errors_total", "", std::to_string(job_store_errors_));
+    write_histogram(out, "halfway_job_store_round_trip_ms",
+                    "Round trips to the shared job store (a command or a pipeline), in ms.",
+                    job_store_round_trip_);
+    if (gauges.job_store_up) {
+        write_header(out, "halfway_job_store_up", "gauge",
+                     "1 while the shared job store can be reached, else 0.");
+        write_sample(out, "halfway_job_store_up", "", *gauges.job_store_up ? "1" : "0");
+    }
+    if (gauges.job_stream_length) {
+        write_header(out, "halfway_job_stream_length", "gauge",
+                     "Jobs queued or running over every replica (the shared stream's length), "
+                     "as last sampled (once a second).");
+        write_sample(out, "halfway_job_stream_length", "",
+                     std::to_string(*gauges.job_stream_length));
+    }
 
     write_header(out, "halfway_connections", "gauge",
                  "Client connections being served (those refused past --max-connections not "

@@ -63,6 +63,9 @@ int run_server(const server_config& config, std::ostream& announce) {
     const auto backend = state->workers.backend();
     std::cerr << "halfwayd: " << state->workers.size() << " worker(s) on " << backend.gl_renderer
               << " (" << backend.device << ")\n";
+    std::cerr << "halfwayd: instance " << state->instance << ", jobs in "
+              << state->jobs->describe().value("store", std::string("this process")) << "\n";
+    state->jobs->start();
 
     // One I/O thread: parsing and validation are cheap next to a render, and the rendering
     // itself runs on the worker threads. Sessions still use strands, so more I/O threads would
@@ -87,7 +90,7 @@ int run_server(const server_config& config, std::ostream& announce) {
         state->queue.close();
         // Queued /v1/jobs jobs have nobody waiting on the answer: cancelled, not rendered. A
         // /v1/render client still waits, and running jobs finish within the drain time.
-        if (const auto cancelled = state->jobs.cancel_queued(std::chrono::steady_clock::now())) {
+        if (const auto cancelled = state->jobs->cancel_queued()) {
             std::cerr << "halfwayd: cancelled " << cancelled << " queued job(s)\n";
         }
         // A second signal means now.
@@ -108,6 +111,8 @@ int run_server(const server_config& config, std::ostream& announce) {
     announce << "listening on http://" << address << ":" << endpoint.port() << std::endl;
 
     context.run();
+    // No more Redis round trips: the shared store's thread ends before the parsers do.
+    state->jobs->stop();
     // A parse still running posts its outcome to the context, which must still exist then.
     state->parsers.stop();
     state->parsers.join();

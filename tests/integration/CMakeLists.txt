@@ -44,6 +44,16 @@ add_test(NAME shutdown
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(shutdown PROPERTIES LABELS integration TIMEOUT 300)
 
+# The shared job store (--job-store redis://): two replicas over a redis-server the test starts
+# on a free loopback port: reads across replicas, DELETE across, a SIGKILLed holder's job claimed
+# and finished by the other, --max-deliveries, the stream's bounds, Redis stopped and restarted.
+find_program(HALFWAY_REDIS_SERVER redis-server PATHS /usr/bin /usr/sbin)
+add_test(NAME redis_jobs
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_redis_jobs.py
+                 $<TARGET_FILE:halfwayd> ${HALFWAY_REDIS_SERVER})
+# Alone: it asserts a cancellation latency and a claim time.
+set_tests_properties(redis_jobs PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+
 # What docker/ would do, checked on the host (no Docker engine here): the compose file, the
 # Dockerfile, `nginx -t` on docker/nginx.conf and its numbers against the daemon's defaults, the
 # runtime package list against what halfwayd links and loads, the daemon as the image runs it

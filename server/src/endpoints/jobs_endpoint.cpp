@@ -20,65 +20,28 @@ response no_such_job(std::string_view id, unsigned version) {
                             version);
 }
 
-} // namespace
-
-void post_job(const state_ptr& state, const exchange_ptr& request) {
-    accept_render_request(state, request, [state, request](render_request accepted) {
-        const auto now = std::chrono::steady_clock::now();
-        auto ticket = std::make_shared<job_ticket>(now + accepted.deadline);
-        const std::string id =
-            state->jobs.add(ticket, accepted.format, std::move(accepted.etag), now);
-        render_job job;
-        job.scene = std::move(accepted.scene);
-        job.format = accepted.format;
-        job.enqueued = now;
-        job.cost_ms = accepted.cost_ms;
-        job.bytes = accepted.bytes;
-        job.ticket = std::move(ticket);
-        // On the worker thread, straight into the (thread-safe) store. The token keeps the drain
-        // waiting for the job for as long as the job exists, queued or running.
-        job.complete = [jobs = &state->jobs, id,
-                        token = std::make_shared<in_flight_token>(state->renders_in_flight)](
-                           job_outcome outcome) {
-            jobs->finish(id, std::move(outcome), std::chrono::steady_clock::now());
-        };
-        if (state->queue.try_push(std::move(job)) != job_queue::push_result::queued) {
-            state->jobs.forget(id);
-            state->metrics.count_rejected();
-            request->respond(queue_refused_response(state->draining.load(), state->queue.capacity(),
-                                                    request->version()),
-                             state->draining.load());
-            return;
-        }
-        const std::string location = location_of(id);
-        auto answer = json_response(http::status::accepted,
-                                    {{"id", id},
-                                     {"status", "queued"},
-                                     {"href", location},
-                                     {"image", location + std::string(image_suffix)}},
-                                    request->version());
-        answer.set(http::field::location, location);
-        request->respond(std::move(answer));
-    });
+// 503 with Retry-After: the queue (or the shared stream) is full, the daemon is shutting down,
+// or the shared job store cannot be reached.
+response refusal_response(const job_refusal& refusal, unsigned version) {
+    auto answer = problem_response(refusal.why == job_refusal::kind::unavailable
+                                       ? protocol::error_code::job_store_unavailable
+                                       : protocol::error_code::queue_full,
+                                   refusal.detail, version);
+    answer.set(http::field::retry_after, "1");
+    return answer;
 }
 
-void job(const state_ptr& state, const exchange_ptr& request, std::string_view id) {
-    const auto now = std::chrono::steady_clock::now();
-    const auto version = request->version();
-    const std::string key(id);
-    if (request->method() == http::verb::delete_) {
-        if (state->jobs.remove(key, now) == job_store::delete_result::not_found) {
-            request->respond(no_such_job(key, version));
-            return;
-        }
-        request->respond(response{http::status::no_content, version});
+void answer_status(const exchange& request, const std::string& key, const find_answer& answer) {
+    const auto version = request.version();
+    if (answer.refusal) {
+        request.respond(refusal_response(*answer.refusal, version));
         return;
     }
-    const auto found = state->jobs.find(key, now);
-    if (!found) {
-        request->respond(no_such_job(key, version));
+    if (!answer.job) {
+        request.respond(no_such_job(key, version));
         return;
     }
+    const auto& found = answer.job;
     const std::string location = location_of(key);
     nlohmann::json status{{"id", key},
                           {"status", status_name(found->phase)},
@@ -103,58 +66,60 @@ void job(const state_ptr& state, const exchange_ptr& request, std::string_view i
         const protocol::fault fault{*found->error, std::nullopt, found->detail};
         status["error"] = protocol::problem_document(std::span(&fault, 1));
     }
-    request->respond(json_response(http::status::ok, status, version));
+    request.respond(json_response(http::status::ok, status, version));
 }
 
-void job_image(const state_ptr& state, const exchange_ptr& request, std::string_view id) {
-    const auto version = request->version();
-    const std::string key(id);
-    const auto found = state->jobs.find(key, std::chrono::steady_clock::now());
-    if (!found) {
-        request->respond(no_such_job(key, version));
+void answer_image(const exchange& request, const std::string& key, const find_answer& answer) {
+    const auto version = request.version();
+    if (answer.refusal) {
+        request.respond(refusal_response(*answer.refusal, version));
         return;
     }
+    if (!answer.job) {
+        request.respond(no_such_job(key, version));
+        return;
+    }
+    const auto& found = answer.job;
     switch (found->phase) {
     case job_phase::queued:
     case job_phase::running: {
-        auto answer =
+        auto not_ready =
             problem_response(protocol::error_code::not_ready,
                              "job " + key + " is " + std::string(status_name(found->phase)) +
                                  "; poll " + location_of(key),
                              version);
-        answer.set(http::field::retry_after, "1");
-        request->respond(std::move(answer));
+        not_ready.set(http::field::retry_after, "1");
+        request.respond(std::move(not_ready));
         return;
     }
     case job_phase::cancelled:
-        request->respond(problem_response(protocol::error_code::not_found,
-                                          "job " + key + " was cancelled and has no image",
-                                          version));
+        request.respond(problem_response(protocol::error_code::not_found,
+                                         "job " + key + " was cancelled and has no image",
+                                         version));
         return;
     case job_phase::failed:
     case job_phase::deadline_exceeded:
-        request->respond(
-            problem_response(found->error.value_or(protocol::error_code::render_failed),
-                             "job " + key + " failed: " + found->detail, version));
+        request.respond(problem_response(found->error.value_or(protocol::error_code::render_failed),
+                                         "job " + key + " failed: " + found->detail, version));
         return;
     case job_phase::done:
         break;
     }
-    const auto& message = request->message();
+    const auto& message = request.message();
     if (!accepts(message[http::field::accept], found->format)) {
-        request->respond(problem_response(protocol::error_code::not_acceptable,
-                                          "job " + key + " was rendered as " +
-                                              std::string(renderer::media_type(found->format)) +
-                                              ", which the Accept header refuses",
-                                          version));
+        request.respond(problem_response(protocol::error_code::not_acceptable,
+                                         "job " + key + " was rendered as " +
+                                             std::string(renderer::media_type(found->format)) +
+                                             ", which the Accept header refuses",
+                                         version));
         return;
     }
     if (const auto tags = message[http::field::if_none_match];
         !tags.empty() && if_none_match_matches(tags, found->etag)) {
-        request->respond(not_modified_response(found->etag, version));
+        request.respond(not_modified_response(found->etag, version));
         return;
     }
-    request->respond(
+    request.respond(
         image_response({.bytes = *found->image,
                         .format = found->format,
                         .etag = found->etag,
@@ -164,6 +129,64 @@ void job_image(const state_ptr& state, const exchange_ptr& request, std::string_
                         .tessellation = found->tessellation,
                         .shading_error = found->shading_error},
                        version));
+}
+
+} // namespace
+
+void post_job(const state_ptr& state, const exchange_ptr& request) {
+    accept_render_request(state, request, [state, request](render_request accepted) {
+        job_submission submission{.scene = std::move(accepted.scene),
+                                  .scene_text = request->message().body(),
+                                  .format = accepted.format,
+                                  .etag = std::move(accepted.etag),
+                                  .deadline = accepted.deadline,
+                                  .cost_ms = accepted.cost_ms,
+                                  .bytes = accepted.bytes};
+        // `request` lives in the callback, and with it the body that scene_text points into.
+        state->jobs->submit(
+            std::move(submission), request->executor(), [request](submit_answer answer) {
+                const auto version = request->version();
+                if (!answer.id) {
+                    request->respond(refusal_response(answer.refusal, version),
+                                     answer.refusal.why == job_refusal::kind::draining);
+                    return;
+                }
+                const std::string location = location_of(*answer.id);
+                auto queued = json_response(http::status::accepted,
+                                            {{"id", *answer.id},
+                                             {"status", "queued"},
+                                             {"href", location},
+                                             {"image", location + std::string(image_suffix)}},
+                                            version);
+                queued.set(http::field::location, location);
+                request->respond(std::move(queued));
+            });
+    });
+}
+
+void job(const state_ptr& state, const exchange_ptr& request, std::string_view id) {
+    std::string key(id);
+    if (request->method() == http::verb::delete_) {
+        state->jobs->remove(key, request->executor(), [request, key](remove_answer answer) {
+            const auto version = request->version();
+            if (answer.refusal) {
+                request->respond(refusal_response(*answer.refusal, version));
+            } else if (answer.result == job_store::delete_result::not_found) {
+                request->respond(no_such_job(key, version));
+            } else {
+                request->respond(response{http::status::no_content, version});
+            }
+        });
+        return;
+    }
+    state->jobs->find(key, false, request->executor(),
+                      [request, key](find_answer answer) { answer_status(*request, key, answer); });
+}
+
+void job_image(const state_ptr& state, const exchange_ptr& request, std::string_view id) {
+    std::string key(id);
+    state->jobs->find(key, true, request->executor(),
+                      [request, key](find_answer answer) { answer_image(*request, key, answer); });
 }
 
 } // namespace halfway::server::endpoints

@@ -29,15 +29,18 @@ void readyz(const state_ptr& state, const exchange_ptr& request) {
                                 {"busy_workers", state->workers.busy_count()},
                                 {"queue_depth", state->queue.depth()},
                                 {"queue_capacity", state->queue.capacity()},
-                                {"draining", state->draining.load()}};
+                                {"draining", state->draining.load()},
+                                {"job_store", state->jobs->describe()}};
     if (state->ready()) {
         request->respond(json_response(http::status::ok, {{"status", "ready"}, {"report", report}},
                                        request->version()));
         return;
     }
-    request->respond(problem_response(protocol::error_code::not_ready,
-                                      "not ready: " + report.dump(), request->version(),
-                                      http::status::service_unavailable));
+    const auto store_down = state->jobs->unavailable_reason();
+    request->respond(
+        problem_response(protocol::error_code::not_ready,
+                         "not ready: " + (store_down ? *store_down + "; " : "") + report.dump(),
+                         request->version(), http::status::service_unavailable));
 }
 
 void info(const state_ptr& state, const exchange_ptr& request) {
@@ -51,6 +54,8 @@ void info(const state_ptr& state, const exchange_ptr& request) {
                                     {"egl_platform", backend.platform},
                                     {"device", backend.device},
                                     {"workers", state->workers.size()},
+                                    {"instance", state->instance},
+                                    {"job_store", state->jobs->describe()},
                                     {"queue_capacity", state->queue.capacity()},
                                     {"max_queued_cost_ms", state->config.max_queued_cost_ms},
                                     {"max_queued_bytes", state->config.max_queued_bytes},
@@ -63,18 +68,28 @@ void info(const state_ptr& state, const exchange_ptr& request) {
 }
 
 void metrics(const state_ptr& state, const exchange_ptr& request) {
-    const auto now = std::chrono::steady_clock::now();
+    const auto store = state->jobs->describe();
+    const std::string store_kind = store.value("kind", std::string("memory"));
     request->respond(text_response(
-        state->metrics.exposition({.queue_depth = state->queue.depth(),
-                                   .busy_workers = state->workers.busy_count(),
-                                   .ready_workers = state->workers.ready_count(),
-                                   .result_store_bytes = state->jobs.bytes(now),
-                                   .stored_jobs = state->jobs.size(now),
-                                   .result_cache_bytes = state->results.bytes(),
-                                   .mesh_cache_bytes = state->meshes.bytes(),
-                                   .mesh_cache_hits = state->meshes.hits(),
-                                   .mesh_cache_misses = state->meshes.misses(),
-                                   .geometry_cache_bytes = state->workers.geometry_cache_bytes()}),
+        state->metrics.exposition(
+            {.queue_depth = state->queue.depth(),
+             .busy_workers = state->workers.busy_count(),
+             .ready_workers = state->workers.ready_count(),
+             .result_store_bytes = state->jobs->stored_bytes(),
+             .stored_jobs = state->jobs->stored_jobs(),
+             .result_cache_bytes = state->results.bytes(),
+             .mesh_cache_bytes = state->meshes.bytes(),
+             .mesh_cache_hits = state->meshes.hits(),
+             .mesh_cache_misses = state->meshes.misses(),
+             .geometry_cache_bytes = state->workers.geometry_cache_bytes(),
+             .instance = state->instance,
+             .job_store = store_kind,
+             .job_store_up =
+                 store.contains("up") ? std::optional(store.value("up", false)) : std::nullopt,
+             .job_stream_length =
+                 store.contains("stream_length")
+                     ? std::optional(store.value("stream_length", std::uint64_t{0}))
+                     : std::nullopt}),
         "text/plain; version=0.0.4; charset=utf-8", request->version()));
 }
 

@@ -27,6 +27,7 @@ enum class error_code {
     not_found,
     render_failed,
     too_costly,
+    job_store_unavailable,
 };
 
 struct error_code_info {

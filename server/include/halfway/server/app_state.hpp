@@ -3,7 +3,7 @@
 #include <halfway/protocol/mesh_cache.hpp>
 #include <halfway/renderer/render_cost.hpp>
 #include <halfway/server/job_queue.hpp>
-#include <halfway/server/job_store.hpp>
+#include <halfway/server/job_service.hpp>
 #include <halfway/server/metrics.hpp>
 #include <halfway/server/net.hpp>
 #include <halfway/server/render_flights.hpp>
@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -39,8 +40,11 @@ public:
     const server_config config;
     // /metrics; thread-safe (metrics.hpp).
     metrics_registry metrics;
-    // The jobs of /v1/jobs; thread-safe (job_store.hpp).
-    job_store jobs;
+    // This replica's name (--instance, else HOST-PID): logs, metrics, job records.
+    const std::string instance;
+    // The jobs of /v1/jobs, in this process or shared through Redis (job_service.hpp);
+    // thread-safe. Made last in the constructor: a shared store uses the members below.
+    std::unique_ptr<job_service> jobs;
     // Finished /v1/render images by ETag; thread-safe (result_cache.hpp).
     result_cache results;
     // Parsed explicit meshes by their text (protocol/mesh_cache.hpp); thread-safe.
@@ -70,7 +74,8 @@ public:
 
     // A fresh request id: a per-process random prefix and a counter.
     std::string next_request_id();
-    // /readyz: every worker holds a usable context, the queue has room, no drain has begun.
+    // /readyz: every worker holds a usable context, the queue has room, no drain has begun,
+    // the job store can be reached.
     bool ready() const;
 
 private:

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -28,6 +29,12 @@ struct metrics_gauges {
     std::uint64_t mesh_cache_hits = 0;      // protocol::mesh_cache::hits()
     std::uint64_t mesh_cache_misses = 0;    // protocol::mesh_cache::misses()
     std::uint64_t geometry_cache_bytes = 0; // worker_pool::geometry_cache_bytes()
+    std::string_view instance;              // app_state::instance (halfway_instance_info)
+    std::string_view job_store = "memory";  // "memory" or "redis"
+    // A shared job store only: whether it can be reached, and the stream's length (jobs queued
+    // or running over every replica) as last sampled.
+    std::optional<bool> job_store_up;
+    std::optional<std::uint64_t> job_stream_length;
 };
 
 // Threading: requests and rejected jobs are counted on the I/O thread, finished jobs on the
@@ -78,6 +85,12 @@ public:
     // A /v1/render past the result cache: it joined an identical render in flight (hit) or
     // led its own (miss); render_flights.hpp.
     void count_single_flight(bool joined);
+    // The shared job store (redis_job_service.hpp): a job this replica claimed from another
+    // replica's pending entries (it died or stalled past --claim-after-ms); a job failed past
+    // --max-deliveries; a Redis round trip, and whether it worked.
+    void count_job_claimed();
+    void count_deliveries_exhausted();
+    void observe_job_store_round_trip(double ms, bool ok);
     // A connection admitted (+1) or ended (-1): the halfway_connections gauge.
     void add_connections(int change);
 
@@ -119,6 +132,10 @@ private:
     std::uint64_t geometry_cache_misses_ = 0;
     std::uint64_t flight_leads_ = 0;
     std::int64_t connections_ = 0;
+    std::uint64_t jobs_claimed_ = 0;
+    std::uint64_t deliveries_exhausted_ = 0;
+    std::uint64_t job_store_errors_ = 0;
+    histogram job_store_round_trip_;
     histogram queue_wait_;
     histogram render_;
     histogram encode_;

@@ -63,6 +63,19 @@ struct server_config {
     // "scheme://host[:port]" or "*" for any; empty: no CORS headers, and OPTIONS is 405.
     std::vector<std::string> cors_origins;
 
+    // The shared job store (docs/scaling.md): --job-store redis://HOST:PORT[/DB] puts /v1/jobs
+    // in Redis, shared by every replica; empty: in this process (job_store.hpp).
+    std::string job_store;
+    // --instance: this replica's name in logs, metrics and job records; empty: HOST-PID.
+    std::string instance;
+    std::chrono::milliseconds job_store_timeout{1000}; // connect and every Redis round trip
+    // A job whose holder has not renewed its claim for this long is taken by another replica.
+    std::chrono::milliseconds claim_after{5000};
+    std::uint32_t max_deliveries = 3; // a job handed to renderers more often fails instead
+    // The shared stream's bounds (503 queue_full past them): jobs queued or running over all
+    // replicas, and the bytes of their scenes.
+    std::uint64_t job_stream_max_length = 1024;
+    std::uint64_t job_stream_max_bytes = 256ull << 20;
 
     // --static: the web front-end's folder, canonical (every symlink resolved); empty: none,
     // and "/" is 404.
