@@ -11,13 +11,23 @@ namespace {
 namespace protocol = halfway::protocol;
 
 TEST(ErrorCodes, EveryCodeOfProtocolSectionFiveExistsWithItsStatus) {
-    const std::pair<std::string_view, int> required[] = {
-        {"invalid_json", 400},       {"unknown_field", 400},      {"missing_field", 400},
-        {"wrong_type", 400},         {"invalid_value", 400},      {"degenerate_camera", 400},
-        {"index_out_of_range", 400}, {"too_large", 413},          {"unsupported_media_type", 415},
-        {"not_acceptable", 406},     {"method_not_allowed", 405}, {"queue_full", 503},
-        {"deadline_exceeded", 504},  {"not_ready", 409},          {"not_found", 404},
-        {"render_failed", 500},      {"job_store_unavailable", 503}};
+    const std::pair<std::string_view, int> required[] = {{"invalid_json", 400},
+                                                         {"unknown_field", 400},
+                                                         {"missing_field", 400},
+                                                         {"wrong_type", 400},
+                                                         {"invalid_value", 400},
+                                                         {"degenerate_camera", 400},
+                                                         {"index_out_of_range", 400},
+                                                         {"too_large", 413},
+                                                         {"unsupported_media_type", 415},
+                                                         {"not_acceptable", 406},
+                                                         {"method_not_allowed", 405},
+                                                         {"queue_full", 503},
+                                                         {"deadline_exceeded", 504},
+                                                         {"not_ready", 409},
+                                                         {"not_found", 404},
+                                                         {"render_failed", 500},
+                                                         {"job_store_unavailable", 503}};
     for (const auto& [name, status] : required) {
         const auto code = protocol::error_code_from_name(name);
         ASSERT_TRUE(code.has_value()) << name;
