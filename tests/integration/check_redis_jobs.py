@@ -156,6 +156,13 @@ def replica(binary, redis, name, *extra, database=0):
                   f"--max-deliveries={MAX_DELIVERIES}", *extra)
 
 
+def wait_ready(daemon, what):
+    """A replica is not ready until its consumer has connected to Redis (/v1/jobs is 503
+    job_store_unavailable until then)."""
+    check(wait_until(lambda: daemon.request("GET", "/readyz")[0] == 200, 15, 0.05),
+          f"{what}: ready once connected to Redis")
+
+
 def job_status(daemon, job_id):
     status, _, body = daemon.request("GET", f"/v1/jobs/{job_id}")
     if status != 200:
@@ -298,6 +305,7 @@ def check_claim_after_kill(binary, redis, a, b):
     name = "A2" if holder is a else "B2"
     replacement = replica(binary, redis, name, "--job-stream-max-length=6" if holder is a else
                           "--job-stream-max-bytes=600")
+    wait_ready(replacement, "claim: the replacement")
     return (replacement, other) if holder is a else (other, replacement)
 
 
@@ -306,6 +314,7 @@ def check_max_deliveries(binary, redis):
     --max-deliveries deliveries instead of looping. In database 1, apart from A and B."""
     poison = ["--inject-hang-every=1", "--abort-on-hang", "--render-timeout-ms=300"]
     first = replica(binary, redis, "P1", *poison, database=1)
+    wait_ready(first, "deliveries")
     job_id = post_job(first, check_daemon.scene_with(64, 64))[2].get("id", "")
     check(len(job_id) == 32, "deliveries: the job is accepted", job_id)
     store = Resp(redis.port, 1)
@@ -472,6 +481,8 @@ def main():
         a = replica(binary, redis, "A", "--job-stream-max-length=6")
         b = replica(binary, redis, "B", "--job-stream-max-bytes=600")
         daemons += [a, b]
+        wait_ready(a, "A")
+        wait_ready(b, "B")
         check_cross_replica_reads(a, b)
         check_cancel_across(a, b)
         a, b = check_claim_after_kill(binary, redis, a, b)
