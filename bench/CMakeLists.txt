@@ -15,6 +15,16 @@ add_executable(bench_pipeline pipeline.cpp)
 target_link_libraries(bench_pipeline PRIVATE halfway::renderer)
 halfway_target_defaults(bench_pipeline)
 
+# The Halfway-Error prediction alone (bench/predict.cpp), from the predictor's sources without
+# GL or OpenImageIO, so that it runs under callgrind.
+add_executable(bench_predict predict.cpp ${PROJECT_SOURCE_DIR}/renderer/src/auto_tessellation.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/camera_matrices.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/normal_matrix.cpp)
+target_include_directories(bench_predict PRIVATE ${PROJECT_SOURCE_DIR}/renderer/include
+                                                 ${PROJECT_SOURCE_DIR}/renderer/src)
+target_link_libraries(bench_predict PRIVATE halfway::protocol)
+halfway_target_defaults(bench_predict)
+
 # The end-to-end load generator of issue 6 (closed and open loop over keep-alive loopback);
 # bench/load.py starts halfwayd and drives it (docs/performance.md). Sockets only: Beast, no GL.
 find_package(Boost 1.81 REQUIRED)

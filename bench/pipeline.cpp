@@ -16,6 +16,7 @@
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
+#include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
@@ -27,6 +28,7 @@
 #include <cstdlib>
 #include <string>
 #include <thread>
+#include <time.h>
 #include <vector>
 
 namespace {
@@ -41,24 +43,38 @@ double ms_since(clock_type::time_point start) {
     return std::chrono::duration<double, std::milli>(clock_type::now() - start).count();
 }
 
+// This thread's CPU time: the predictor runs on the worker's thread alone, so its CPU time is
+// its cost without the other engineers' load this machine's wall clock carries.
+double thread_cpu_ms() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return double(t.tv_sec) * 1e3 + double(t.tv_nsec) / 1e6;
+}
+
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
 }
 
 struct stages {
-    double parse = 0, render = 0, readback = 0, encode = 0, total = 0;
+    double parse = 0, predict = 0, render = 0, readback = 0, encode = 0, total = 0;
     std::size_t bytes = 0;
     std::uint64_t triangles = 0;
 };
 
 stages measure(renderer::scene_renderer& r, const std::string& text, int repeats) {
-    std::vector<double> parse, render, readback, encode, total;
+    std::vector<double> parse, predict, render, readback, encode, total;
     stages out;
     for (int i = 0; i < repeats + 1; ++i) {
         const auto start = clock_type::now();
         auto parsed = protocol::parse_scene(text);
         const double parse_ms = ms_since(start);
+        // What a halfwayd worker does before it draws: "auto" resolved, then the Halfway-Error
+        // header's prediction (CPU time of this thread).
+        const double predict_start = thread_cpu_ms();
+        const auto resolved = renderer::resolve_auto_tessellation_and_predict(*parsed.value);
+        const double predict_ms = thread_cpu_ms() - predict_start;
+        (void)renderer::describe(resolved.predicted);
         auto rendered = r.render(*parsed.value);
         const auto encode_start = clock_type::now();
         const auto encoded = renderer::encode(*rendered.picture, renderer::image_format::png,
@@ -68,6 +84,7 @@ stages measure(renderer::scene_renderer& r, const std::string& text, int repeats
             continue; // the first run compiles the program and sizes the framebuffer
         }
         parse.push_back(parse_ms);
+        predict.push_back(predict_ms);
         render.push_back(rendered.timings.render_ms);
         readback.push_back(rendered.timings.readback_ms);
         encode.push_back(encode_ms);
@@ -75,6 +92,7 @@ stages measure(renderer::scene_renderer& r, const std::string& text, int repeats
         out.bytes = encoded.bytes.size();
     }
     out.parse = median(parse);
+    out.predict = median(predict);
     out.render = median(render);
     out.readback = median(readback);
     out.encode = median(encode);
@@ -183,14 +201,17 @@ int main(int argc, char** argv) {
         {"S2 1024², 3 objects, 4 lights (spot)", bench::s2().request(0)},
         {"S3 512², 200k-triangle mesh", bench::s3().request(0)},
         {"S4 2048², sphere 256×128", bench::s4().request(0)}};
-    std::printf("| scene | body KB | parse ms | render ms | read-back ms | encode ms | total ms | "
-                "renders/s | PNG KB | encode / (render + read-back) |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("| scene | body KB | parse ms | predict ms (CPU) | render ms | read-back ms | "
+                "encode ms | total ms | renders/s | PNG KB | encode / (render + read-back) | "
+                "predict / (render + read-back) |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const auto& [name, text] : scenes) {
         const auto s = measure(r, text, repeats);
-        std::printf("| %s | %.0f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f | %.0f | %.2f |\n", name,
-                    double(text.size()) / 1024, s.parse, s.render, s.readback, s.encode, s.total,
-                    1000 / s.total, double(s.bytes) / 1024, s.encode / (s.render + s.readback));
+        std::printf(
+            "| %s | %.0f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f | %.1f | %.0f | %.2f | %.3f |\n",
+            name, double(text.size()) / 1024, s.parse, s.predict, s.render, s.readback, s.encode,
+            s.total, 1000 / s.total, double(s.bytes) / 1024, s.encode / (s.render + s.readback),
+            s.predict / (s.render + s.readback));
     }
     // Growth against pixels: the default scene's sphere at 256^2 ... 2048^2; against triangles:
     // 512^2 with 64x32 ... 1024x512. Fitted as cost = a + b x in a least-squares line.

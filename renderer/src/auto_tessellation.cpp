@@ -149,32 +149,12 @@ std::uint32_t regime_of(const std::vector<eye_light>& lights, glm::dvec3 p, glm:
     return regime;
 }
 
-// A point of the primitive's parametric surface: grid row i (stacks) and column j (slices),
-// fractional. The same parameterisation as renderer/primitives.cpp.
+// A point of the primitive's parametric surface (the same parameterisation as
+// renderer/primitives.cpp; sampled_error's surface_at).
 struct surface_point {
     glm::dvec3 position;
     glm::dvec3 normal;
 };
-
-std::optional<surface_point> point_on(const protocol::mesh& shape, double i, double j,
-                                      std::uint32_t slices, std::uint32_t stacks) {
-    if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
-        const double t = pi * i / stacks;
-        const double p = 2 * pi * j / slices;
-        const glm::dvec3 n{std::sin(t) * std::cos(p), std::cos(t), -std::sin(t) * std::sin(p)};
-        return surface_point{s->radius * n, n};
-    }
-    if (const auto* s = std::get_if<protocol::torus>(&shape)) {
-        const double tube = 2 * pi * i / stacks;
-        const double ring = 2 * pi * j / slices;
-        const double reach = s->major_radius + s->minor_radius * std::cos(tube);
-        const glm::dvec3 n{std::cos(tube) * std::cos(ring), std::sin(tube),
-                           -std::cos(tube) * std::sin(ring)};
-        return surface_point{
-            {reach * std::cos(ring), s->minor_radius * std::sin(tube), -reach * std::sin(ring)}, n};
-    }
-    return std::nullopt;
-}
 
 double bounding_radius(const protocol::mesh& shape) {
     if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
@@ -258,35 +238,72 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     const double inner = std::max(0.0, 1 - silhouette_margin_px / std::max(radius_px, 1e-300));
     const double min_facing = std::sqrt(std::max(0.0, 1 - inner * inner));
 
+    // The parameter's sines and cosines at every quarter of a grid step, computed once: the
+    // grid's corners and the samples inside its cells all lie on them. Row i of stacks is the
+    // angle pi i / stacks on a sphere (from the pole), 2 pi i / stacks round a torus's tube;
+    // column j is 2 pi j / slices round the axis.
+    const bool is_sphere = std::holds_alternative<protocol::sphere>(object.shape);
+    const auto quarter_table = [](std::uint32_t steps, double turn) {
+        std::vector<std::array<double, 2>> table(std::size_t{4} * steps + 1);
+        for (std::size_t k = 0; k < table.size(); ++k) {
+            const double angle = turn * (double(k) / 4) / steps;
+            table[k] = {std::sin(angle), std::cos(angle)};
+        }
+        return table;
+    };
+    const auto along = quarter_table(stacks, is_sphere ? pi : 2 * pi);
+    const auto around = quarter_table(slices, 2 * pi);
+    const auto* torus = std::get_if<protocol::torus>(&object.shape);
+    const double sphere_radius = is_sphere ? std::get<protocol::sphere>(object.shape).radius : 0.0;
+    // Row and column in quarters of a grid step.
+    const auto surface_at = [&](std::size_t qi, std::size_t qj) {
+        const auto [sin_a, cos_a] = along[qi];
+        const auto [sin_r, cos_r] = around[qj];
+        if (torus == nullptr) {
+            const glm::dvec3 n{sin_a * cos_r, cos_a, -sin_a * sin_r};
+            return surface_point{sphere_radius * n, n};
+        }
+        const double reach = torus->major_radius + torus->minor_radius * cos_a;
+        const glm::dvec3 n{cos_a * cos_r, sin_a, -cos_a * sin_r};
+        return surface_point{{reach * cos_r, torus->minor_radius * sin_a, -reach * sin_r}, n};
+    };
+
+    // Shading is most of the cost, so a point is shaded only once it is known to be scored (a
+    // sample) or to be the corner of a scored sample's cell.
     struct vertex {
         glm::dvec3 position; // eye space
         glm::dvec3 normal;   // eye space, unit
-        glm::dvec3 colour;   // clamped
+        glm::dvec3 colour;   // clamped, once shaded
         std::uint32_t regime = 0;
+        bool shaded = false;
     };
-    const auto eye_vertex = [&](double i, double j) {
-        const auto p = point_on(object.shape, i, j, slices, stacks);
+    const auto eye_vertex = [&](std::size_t qi, std::size_t qj) {
+        const auto p = surface_at(qi, qj);
         vertex v;
-        v.position = glm::dvec3(model_view * glm::dvec4(p->position, 1));
-        const glm::dvec3 n = normals * p->normal;
+        v.position = glm::dvec3(model_view * glm::dvec4(p.position, 1));
+        const glm::dvec3 n = normals * p.normal;
         const double length = glm::length(n);
         v.normal = length > 0 ? n / length : n;
-        v.colour = shade(scene, lights, object.surface, v.position, v.normal);
-        v.regime = regime_of(lights, v.position, v.normal);
         return v;
+    };
+    const auto shade_vertex = [&](vertex& v) {
+        if (!v.shaded) {
+            v.colour = shade(scene, lights, object.surface, v.position, v.normal);
+            v.regime = regime_of(lights, v.position, v.normal);
+            v.shaded = true;
+        }
     };
     std::vector<vertex> grid;
     grid.reserve(std::size_t{stacks + 1} * (slices + 1));
     for (std::uint32_t i = 0; i <= stacks; ++i) {
         for (std::uint32_t j = 0; j <= slices; ++j) {
-            grid.push_back(eye_vertex(i, j));
+            grid.push_back(eye_vertex(std::size_t{4} * i, std::size_t{4} * j));
         }
     }
-    const auto at = [&](std::uint32_t i, std::uint32_t j) -> const vertex& {
+    const auto at = [&](std::uint32_t i, std::uint32_t j) -> vertex& {
         return grid[std::size_t{i} * (slices + 1) + j];
     };
-    constexpr std::array<std::array<double, 2>, 5> samples{
-        {{0.5, 0.5}, {0.25, 0.25}, {0.75, 0.25}, {0.25, 0.75}, {0.75, 0.75}}};
+    constexpr std::array<std::array<int, 2>, 5> samples{{{2, 2}, {1, 1}, {3, 1}, {1, 3}, {3, 3}}};
     const bool vertex_shading = scene.shading == protocol::shading_mode::vertex;
     // A cell's area in pixels, from its corners projected (the quad's shoelace).
     const auto screen_area = [&](const vertex* const* corners) {
@@ -311,23 +328,33 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     grid_error worst;
     for (std::uint32_t i = 0; i < stacks; ++i) {
         for (std::uint32_t j = 0; j < slices; ++j) {
-            const vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
-            const double area = screen_area(corners);
-            for (const auto& [u, w] : samples) {
-                const vertex exact = eye_vertex(i + u, j + w);
+            vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
+            double area = -1; // once a sample is scored
+            for (const auto& [quarter_u, quarter_w] : samples) {
+                vertex exact =
+                    eye_vertex(std::size_t{4} * i + quarter_u, std::size_t{4} * j + quarter_w);
                 const glm::dvec3 to_eye =
                     orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
                 if (glm::dot(exact.normal, to_eye) < min_facing) {
                     continue;
                 }
-                const bool straddles =
-                    std::any_of(std::begin(corners), std::end(corners),
-                                [&](const vertex* c) { return c->regime != exact.regime; });
                 const glm::dvec4 clip = projection * glm::dvec4(exact.position, 1);
                 if (clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
                     clip.z < 0 || clip.z > clip.w) {
                     continue;
                 }
+                shade_vertex(exact);
+                for (vertex* c : corners) {
+                    shade_vertex(*c);
+                }
+                if (area < 0) {
+                    area = screen_area(corners);
+                }
+                const double u = quarter_u / 4.0;
+                const double w = quarter_w / 4.0;
+                const bool straddles =
+                    std::any_of(std::begin(corners), std::end(corners),
+                                [&](const vertex* c) { return c->regime != exact.regime; });
                 const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
                 glm::dvec3 drawn(0);
                 if (vertex_shading) {
@@ -467,9 +494,9 @@ namespace {
 // The choice for one sphere or torus with an "auto" count.
 template <typename Primitive>
 tessellation_choice choose(const protocol::scene& scene, std::size_t index, const Primitive& shape,
-                           const protocol::automatic_tessellation& budget) {
+                           const protocol::automatic_tessellation& budget,
+                           const error_model& model) {
     const auto& object = scene.objects[index];
-    const error_model model = model_of(scene, object);
     // The largest spacing that meets the budget, and no coarser than the silhouette (and
     // a discontinuity's smear, when it alone would break the budget) allow.
     double wanted =
@@ -504,22 +531,96 @@ tessellation_choice choose(const protocol::scene& scene, std::size_t index, cons
 
 } // namespace
 
-std::vector<tessellation_choice> choose_tessellation(const protocol::scene& scene) {
-    std::vector<tessellation_choice> choices;
+namespace {
+
+bool has_predictor(const protocol::scene& scene, const protocol::object& object) {
+    return std::visit(
+        [&](const auto& shape) {
+            using shape_type = std::decay_t<decltype(shape)>;
+            if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                          std::is_same_v<shape_type, protocol::torus>) {
+                return true;
+            } else if constexpr (std::is_same_v<shape_type, protocol::box> ||
+                                 std::is_same_v<shape_type, protocol::plane>) {
+                return scene.shading == protocol::shading_mode::fragment;
+            } else {
+                return false;
+            }
+        },
+        object.shape);
+}
+
+// The choices for the scene's "auto" counts and, with `predict`, the frame's prediction at the
+// tessellation drawn (the choices where "auto"), measuring each object's error model once: the
+// model "auto" chooses by is the one the error is predicted from.
+resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
+    resolved_frame out;
+    // One object without a predictor makes the frame's "unknown": only "auto" needs a model.
+    predict =
+        predict && std::all_of(scene.objects.begin(), scene.objects.end(),
+                               [&](const auto& object) { return has_predictor(scene, object); });
+    shading_error_prediction frame;
     for (std::size_t index = 0; index < scene.objects.size(); ++index) {
+        const auto& object = scene.objects[index];
         std::visit(
             [&](const auto& shape) {
                 using shape_type = std::decay_t<decltype(shape)>;
                 if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
                               std::is_same_v<shape_type, protocol::torus>) {
-                    if (const auto* budget = protocol::automatic_of(shape)) {
-                        choices.push_back(choose(scene, index, shape, *budget));
+                    const auto* budget = protocol::automatic_of(shape);
+                    if (budget == nullptr && !predict) {
+                        return;
+                    }
+                    // The RMS's shape costs a grid's sampling under fragment shading: only when
+                    // predicting.
+                    const error_model model = model_of(scene, object, predict);
+                    std::uint32_t slices = 0;
+                    std::uint32_t stacks = 0;
+                    if (budget != nullptr) {
+                        out.choices.push_back(choose(scene, index, shape, *budget, model));
+                        slices = out.choices.back().slices;
+                        stacks = out.choices.back().stacks;
+                    } else {
+                        slices = *shape.slices.fixed();
+                        stacks = *shape.stacks.fixed();
+                    }
+                    if (predict) {
+                        const double h = spacing(object.shape, slices, stacks);
+                        frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
+                        frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
                     }
                 }
+                // Otherwise a box or a plane shaded per fragment: flat faces are the true
+                // surface, their constant normal exact (0). Gouraud across a face has no
+                // predictor (has_predictor).
             },
-            scene.objects[index].shape);
+            object.shape);
     }
-    return choices;
+    if (predict) {
+        out.predicted = frame;
+    }
+    return out;
+}
+
+void apply_choices(protocol::scene& scene, const std::vector<tessellation_choice>& choices) {
+    for (const tessellation_choice& choice : choices) {
+        std::visit(
+            [&](auto& shape) {
+                using shape_type = std::decay_t<decltype(shape)>;
+                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
+                              std::is_same_v<shape_type, protocol::torus>) {
+                    shape.slices = choice.slices;
+                    shape.stacks = choice.stacks;
+                }
+            },
+            scene.objects[choice.object].shape);
+    }
+}
+
+} // namespace
+
+std::vector<tessellation_choice> choose_tessellation(const protocol::scene& scene) {
+    return choose_and_predict(scene, false).choices;
 }
 
 bool has_auto_tessellation(const protocol::scene& scene) {
@@ -540,19 +641,14 @@ bool has_auto_tessellation(const protocol::scene& scene) {
 
 std::vector<tessellation_choice> resolve_auto_tessellation(protocol::scene& scene) {
     auto choices = choose_tessellation(scene);
-    for (const tessellation_choice& choice : choices) {
-        std::visit(
-            [&](auto& shape) {
-                using shape_type = std::decay_t<decltype(shape)>;
-                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                              std::is_same_v<shape_type, protocol::torus>) {
-                    shape.slices = choice.slices;
-                    shape.stacks = choice.stacks;
-                }
-            },
-            scene.objects[choice.object].shape);
-    }
+    apply_choices(scene, choices);
     return choices;
+}
+
+resolved_frame resolve_auto_tessellation_and_predict(protocol::scene& scene) {
+    auto resolved = choose_and_predict(scene, true);
+    apply_choices(scene, resolved.choices);
+    return resolved;
 }
 
 std::string describe(const std::vector<tessellation_choice>& choices) {
@@ -568,47 +664,7 @@ std::string describe(const std::vector<tessellation_choice>& choices) {
 }
 
 std::optional<shading_error_prediction> predict_shading_error(const protocol::scene& scene) {
-    shading_error_prediction frame;
-    for (std::size_t index = 0; index < scene.objects.size(); ++index) {
-        const auto& object = scene.objects[index];
-        std::optional<shading_error_prediction> predicted;
-        std::visit(
-            [&](const auto& shape) {
-                using shape_type = std::decay_t<decltype(shape)>;
-                if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                              std::is_same_v<shape_type, protocol::torus>) {
-                    std::uint32_t slices = 0;
-                    std::uint32_t stacks = 0;
-                    if (shape.slices.fixed() && shape.stacks.fixed()) {
-                        slices = *shape.slices.fixed();
-                        stacks = *shape.stacks.fixed();
-                    } else {
-                        const auto budget = protocol::automatic_of(shape);
-                        const auto choice = choose(scene, index, shape, *budget);
-                        slices = choice.slices;
-                        stacks = choice.stacks;
-                    }
-                    const auto model = model_of(scene, object, true);
-                    const double h = spacing(object.shape, slices, stacks);
-                    predicted =
-                        shading_error_prediction{model.predict_shading(h), model.predict_rms(h)};
-                } else if constexpr (std::is_same_v<shape_type, protocol::box> ||
-                                     std::is_same_v<shape_type, protocol::plane>) {
-                    // Flat faces are the true surface: per fragment, their constant normal is
-                    // exact. Gouraud across a face has no predictor.
-                    if (scene.shading == protocol::shading_mode::fragment) {
-                        predicted = shading_error_prediction{};
-                    }
-                }
-            },
-            object.shape);
-        if (!predicted) {
-            return std::nullopt;
-        }
-        frame.max_levels = std::max(frame.max_levels, predicted->max_levels);
-        frame.rms_levels = std::max(frame.rms_levels, predicted->rms_levels);
-    }
-    return frame;
+    return choose_and_predict(scene, true).predicted;
 }
 
 std::string describe(const std::optional<shading_error_prediction>& predicted) {

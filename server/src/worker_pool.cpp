@@ -185,6 +185,9 @@ std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
 void worker_pool::deliver(render_job& job, job_outcome outcome, bool inject_fault) {
     const double queue_ms = outcome.queue_ms;
     metrics_.count_finished(outcome);
+    if (options_.inject_complete_delay.count() > 0) {
+        std::this_thread::sleep_for(options_.inject_complete_delay);
+    }
     try {
         if (inject_fault) {
             throw std::runtime_error("the completion failed on purpose "
@@ -392,10 +395,11 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                     // thread's own, so no other thread can change the count meanwhile).
                     // "auto" slices and stacks become the values the predictor chose, reported
                     // with the answer (the Halfway-Tessellation header, the job's status).
-                    outcome.tessellation =
-                        renderer::describe(renderer::resolve_auto_tessellation(job->scene));
-                    outcome.shading_error =
-                        renderer::describe(renderer::predict_shading_error(job->scene));
+                    // Both from one measurement of each object's error model.
+                    const auto resolved =
+                        renderer::resolve_auto_tessellation_and_predict(job->scene);
+                    outcome.tessellation = renderer::describe(resolved.choices);
+                    outcome.shading_error = renderer::describe(resolved.predicted);
                     const std::size_t programs_before = scene_renderer->cached_program_count();
                     // Stop as soon as the job is no longer this worker's to answer: someone else
                     // ended its ticket (its client went away, a deadline timer, a DELETE) or its

@@ -78,6 +78,15 @@ struct shading_error_prediction {
 // under vertex shading. A box or a plane shaded per fragment is exact (0).
 std::optional<shading_error_prediction> predict_shading_error(const protocol::scene& scene);
 
+// resolve_auto_tessellation and predict_shading_error at once, as a worker needs them before it
+// draws: each object's error model is measured once for both (predict_shading_error of the
+// resolved scene measures it again).
+struct resolved_frame {
+    std::vector<tessellation_choice> choices;
+    std::optional<shading_error_prediction> predicted;
+};
+resolved_frame resolve_auto_tessellation_and_predict(protocol::scene& scene);
+
 // "max=0.81, rms=0.2", or "unknown" where nothing is predicted: the Halfway-Error response
 // header.
 std::string describe(const std::optional<shading_error_prediction>& predicted);
