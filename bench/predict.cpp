@@ -1,7 +1,8 @@
 // The Halfway-Error header's prediction alone, as a halfwayd worker computes it before it draws
 // (renderer::resolve_auto_tessellation_and_predict), for the standard scenes:
 //
-//   build/bench/bench_predict [REPEATS]            (default 9; S1, S2, S4 and S1 with "auto")
+//   build/bench/bench_predict [REPEATS] [SCENE]    (default 9; S1, S2, S4 and "S1 auto", or
+//                                                   only SCENE)
 //
 // Built from the predictor's sources without GL or OpenImageIO, so that it runs under
 // `valgrind --tool=callgrind` (libhwy, which OpenImageIO loads, stops valgrind at start-up):
@@ -47,6 +48,7 @@ bench::scene_text s1_auto() {
 
 int main(int argc, char** argv) {
     const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 9;
+    const std::string only = argc > 2 ? argv[2] : "";
     struct named {
         const char* name;
         bench::scene_text text;
@@ -54,6 +56,9 @@ int main(int argc, char** argv) {
     const std::vector<named> scenes{
         {"S1", bench::s1()}, {"S2", bench::s2()}, {"S4", bench::s4()}, {"S1 auto", s1_auto()}};
     for (const auto& [name, text] : scenes) {
+        if (!only.empty() && only != name) {
+            continue;
+        }
         std::vector<double> cpu;
         std::string header;
         for (int i = 0; i < repeats; ++i) {
