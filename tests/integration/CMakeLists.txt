@@ -65,9 +65,11 @@ set_tests_properties(container PROPERTIES LABELS integration TIMEOUT 300)
 
 # Three replicas behind nginx running docker/nginx.conf, on loopback: synchronous renders while
 # a replica is SIGKILLed and restarted (none fails with the committed retry policy; without it,
-# exactly those in flight on the killed replica).
+# exactly those in flight on the killed replica); then 300 jobs through nginx to three replicas
+# sharing redis-server, one SIGKILLed while it renders, Redis stopped and restarted, every
+# acknowledged job done with a single replica's bytes.
 add_test(NAME scale_out
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_scale_out.py
-                 $<TARGET_FILE:halfwayd>)
+                 $<TARGET_FILE:halfwayd> ${HALFWAY_REDIS_SERVER})
 # Alone: three daemons and nginx under load, and its kill is timed against renders in flight.
 set_tests_properties(scale_out PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
