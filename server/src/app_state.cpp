@@ -21,6 +21,7 @@ worker_options worker_options_of(const server_config& config) {
     options.inject_alloc_fault_every = config.inject_alloc_fault_every;
     options.inject_encode_fault_every = config.inject_encode_fault_every;
     options.inject_complete_fault_every = config.inject_complete_fault_every;
+    options.inject_complete_delay = std::chrono::milliseconds(config.inject_complete_delay_ms);
     options.render_timeout = config.render_timeout;
     options.abort_on_hang = config.abort_on_hang;
     options.draw_batch_triangles = config.draw_batch_triangles;

@@ -274,6 +274,10 @@ std::vector<option> make_options() {
         {"inject-complete-fault-every",
          "testing aid: every Nth job of a worker throws from its completion (0: never)",
          &server::server_config::inject_complete_fault_every},
+        {"inject-complete-delay-ms",
+         "testing aid: a worker waits N ms between deciding a job's end and delivering it (0: "
+         "no wait)",
+         &server::server_config::inject_complete_delay_ms},
     };
     for (const auto& [name, description, field] : faults) {
         options.push_back(

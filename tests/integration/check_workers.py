@@ -13,6 +13,8 @@ usage: check_workers.py HALFWAYD
 - Faults stay local: --inject-alloc-fault-every, --inject-encode-fault-every and
   --inject-complete-fault-every each fail exactly their job with 500 render_failed
   (problem+json); the next request renders and the process lives.
+- An outcome decided before the deadline and delivered after it (--inject-complete-delay-ms)
+  is still the answer: the request is never left without one.
 
 CHECK_WORKERS_DAEMON_ARGS (split on spaces) is added to the cancellation daemon's flags:
 "--draw-batch-triangles=0" (no batches) shows that the latency checks fail without them.
@@ -259,6 +261,40 @@ def check_faults(binary, default_scene):
                 print(f"--- halfwayd stderr (fault {kind}) ---\n" + daemon.stderr()[-3000:])
 
 
+def check_outcome_after_deadline(binary, default_scene):
+    """A worker that decides a job's end just before the deadline and hands its outcome over
+    just after: the request still gets that outcome (once, soon), never silence."""
+    delay_ms, deadline_ms = 1500, 300
+    daemon = Daemon(binary, "--workers=1", f"--inject-complete-delay-ms={delay_ms}")
+    try:
+        small = json.loads(default_scene)
+        small["image"] = {**small.get("image", {}), "width": 32, "height": 32}
+        # The first render compiles the shaders; the second, a few milliseconds of drawing, ends
+        # well within its deadline and its outcome comes delay_ms later.
+        check(daemon.render(json.dumps(small))[0] == 200, "late outcome: warm-up render")
+        small["lights"][0]["position"][0] += 1e-3
+        started = time.monotonic()
+        try:
+            status, headers, body = daemon.render(
+                json.dumps(small), {"Halfway-Deadline-Ms": str(deadline_ms)}, timeout=10)
+        except OSError as error:
+            status, headers, body = None, {}, repr(error).encode()
+        elapsed = time.monotonic() - started
+        check(status == 200 and body.startswith(PNG_SIGNATURE),
+              "late outcome: the image decided before the deadline is the answer",
+              f"{status} after {elapsed:.2f} s: {body[:200]!r}")
+        check(delay_ms / 1000 <= elapsed < delay_ms / 1000 + 3,
+              "late outcome: answered once the outcome came", f"{elapsed:.2f} s")
+        samples = scrape(daemon, "late outcome")
+        check(metric(samples, "halfway_jobs_total", status="deadline_exceeded") == 0,
+              "late outcome: counted done, not deadline_exceeded",
+              metric(samples, "halfway_jobs_total", status="deadline_exceeded"))
+    finally:
+        check(daemon.stop() == 0, "late outcome: daemon exits 0")
+        if check_daemon.failed:
+            print("--- halfwayd stderr (late outcome) ---\n" + daemon.stderr()[-3000:])
+
+
 def main():
     if len(sys.argv) != 2:
         print(__doc__)
@@ -268,6 +304,7 @@ def main():
         default_scene = file.read()
     started = time.monotonic()
     check_faults(binary, default_scene)
+    check_outcome_after_deadline(binary, default_scene)
     check_watchdog(binary, default_scene)
     check_cancellation(binary)
     print(f"workers: {check_daemon.passed} passed, {check_daemon.failed} failed "

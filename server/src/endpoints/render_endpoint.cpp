@@ -146,8 +146,21 @@ private:
         if (ec || !ticket_) {
             return;
         }
-        // The worker may have ended the job a moment ago: then its outcome is on the way.
         if (!ticket_->try_finish(job_phase::deadline_exceeded)) {
+            // The worker ended the job a moment ago and its outcome is posted here. The timer's
+            // handler is what holds this call: left to lapse, it would drop the call, the
+            // outcome would find nobody and the client would wait for ever. So it waits on.
+            if (!awaiting_outcome_) {
+                awaiting_outcome_ = true;
+                timer_.expires_after(outcome_grace);
+                timer_.async_wait(
+                    beast::bind_front_handler(&render_call::on_deadline, shared_from_this()));
+                return;
+            }
+            // Not even then: its completion failed twice (worker_pool::deliver logs that).
+            finish(problem_response(protocol::error_code::render_failed,
+                                    "the render ended but its outcome was lost",
+                                    request_->version()));
             return;
         }
         if (!following_) {
@@ -222,6 +235,11 @@ private:
     bool following_ = false;
     std::weak_ptr<flight_lead> lead_;
     net::steady_timer timer_;
+    // The deadline came after the worker had decided the job's end: waiting for its outcome.
+    bool awaiting_outcome_ = false;
+    // How long an outcome decided before the deadline may take to arrive: a worker posts it
+    // right after deciding, so this bounds only a completion that failed.
+    static constexpr std::chrono::seconds outcome_grace{5};
 };
 
 } // namespace

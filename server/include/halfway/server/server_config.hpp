@@ -58,6 +58,7 @@ struct server_config {
     std::uint32_t inject_alloc_fault_every = 0;
     std::uint32_t inject_encode_fault_every = 0;
     std::uint32_t inject_complete_fault_every = 0;
+    std::uint32_t inject_complete_delay_ms = 0;
 
     // --cors-origin (repeatable): the origins whose pages may call the API from a browser,
     // "scheme://host[:port]" or "*" for any; empty: no CORS headers, and OPTIONS is 405.

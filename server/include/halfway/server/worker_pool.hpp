@@ -50,6 +50,9 @@ struct worker_options {
     std::uint32_t inject_alloc_fault_every = 0;
     std::uint32_t inject_encode_fault_every = 0;
     std::uint32_t inject_complete_fault_every = 0;
+    // A worker waits this long between deciding a job's end and handing its outcome over, so
+    // that the request's deadline falls in between (0: no wait).
+    std::chrono::milliseconds inject_complete_delay{0};
 };
 
 // N render threads over one job_queue. Each thread creates its OWN gl_context and
