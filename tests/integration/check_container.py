@@ -38,26 +38,14 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import check_daemon  # noqa: E402 - the one check() and its counts
+from check_daemon import check  # noqa: E402
 import yaml  # noqa: E402 - python3-yaml, docker/packages-test.txt
 from scale_out_support import (NGINX_CONF, ROOT, Nginx, Replica, free_port,  # noqa: E402
                                nginx_command, render_nginx_conf)
 
 DOCKER = os.path.join(ROOT, "docker")
 REPLICAS = ["replica-1", "replica-2", "replica-3"]
-
-passed = 0
-failed = 0
-
-
-def check(condition, what, extra=""):
-    global passed, failed
-    if condition:
-        passed += 1
-    else:
-        failed += 1
-        print(f"FAIL: {what}" + (f" ({extra})" if extra else ""), flush=True)
-    return condition
-
 
 def read(path):
     with open(path) as file:
@@ -478,7 +466,7 @@ def check_image_run(binary, stages, scratch):
             process.kill()
             process.wait()
         log.seek(0)
-        if failed:
+        if check_daemon.failed:
             print(log.read().decode(errors="replace")[-2000:])
     return mapped
 
@@ -597,8 +585,8 @@ def main():
         mapped = timed("image run", check_image_run, binary, stages,
                        os.path.join(scratch, "image"))
         timed("packages", check_packages, binary, mapped)
-    print(f"container: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
-    return 1 if failed else 0
+    print(f"container: {check_daemon.passed} passed, {check_daemon.failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if check_daemon.failed else 0
 
 
 if __name__ == "__main__":

@@ -41,27 +41,14 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from check_daemon import wait_until  # noqa: E402
+import check_daemon  # noqa: E402 - the one check() and its counts
+from check_daemon import check, wait_until  # noqa: E402
 from check_redis_jobs import RedisServer, Resp  # noqa: E402
 from scale_out_support import NGINX_CONF, Nginx, Replica  # noqa: E402
 
 RENDER_RETRY = "proxy_next_upstream error timeout http_503 non_idempotent;"
 SCENES = 8
 CLIENTS = 6
-
-passed = 0
-failed = 0
-
-
-def check(condition, what, extra=""):
-    global passed, failed
-    if condition:
-        passed += 1
-    else:
-        failed += 1
-        print(f"FAIL: {what}" + (f" ({extra})" if extra else ""), flush=True)
-    return condition
-
 
 def scene(index):
     """Tens of ms of llvmpipe each: long enough for a kill to find renders in flight."""
@@ -279,7 +266,7 @@ def check_sync_kill(binary, scratch):
                 server.stop()
         for replica in replicas:
             replica.stop(30)
-        if failed:
+        if check_daemon.failed:
             for replica in replicas:
                 print(f"--- {replica.name}\n{replica.stderr()[-1500:]}")
 
@@ -446,7 +433,7 @@ def check_async_jobs(binary, redis_binary, scratch):
         for replica in replicas:
             replica.stop(30)
         redis.stop()
-        if failed:
+        if check_daemon.failed:
             for replica in replicas:
                 print(f"--- {replica.name}\n{replica.stderr()[-1500:]}")
 
@@ -465,8 +452,8 @@ def main():
         part_a = time.monotonic() - started
         check_async_jobs(sys.argv[1], redis_binary, scratch)
     print(f"scale-out: part (a) {part_a:.1f} s, part (b) {time.monotonic() - started - part_a:.1f} s")
-    print(f"scale-out: {passed} passed, {failed} failed ({time.monotonic() - started:.1f} s)")
-    return 1 if failed else 0
+    print(f"scale-out: {check_daemon.passed} passed, {check_daemon.failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if check_daemon.failed else 0
 
 
 if __name__ == "__main__":
