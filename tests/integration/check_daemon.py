@@ -637,9 +637,12 @@ def check_queue_full_and_drain(binary):
         for thread in threads:
             thread.start()
         # One job running and one waiting fill a queue of 1: readiness must say so meanwhile.
+        # Polled for as long as any client still waits, not for a fixed time: under
+        # ThreadSanitizer on two busy cores the five requests may take seconds to arrive.
         not_ready = False
-        deadline = time.monotonic() + 2
-        while time.monotonic() < deadline and not not_ready:
+        deadline = time.monotonic() + 60
+        while (time.monotonic() < deadline and not not_ready and
+               any(thread.is_alive() for thread in threads)):
             not_ready = daemon.request("GET", "/readyz")[0] == 503
             time.sleep(0.02)
         check(not_ready, "/readyz 503 while the queue is full")
