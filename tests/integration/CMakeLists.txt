@@ -44,6 +44,13 @@ add_test(NAME shutdown
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(shutdown PROPERTIES LABELS integration TIMEOUT 300)
 
+# clients/python (halfway_client) and its CLI against the daemon: renders, problem documents as
+# HalfwayError, validate, jobs, 503 retried on a full queue, `pip install` offline.
+add_test(NAME python_client
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_python_client.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 300)
+
 # The shared job store (--job-store redis://): two replicas over a redis-server the test starts
 # on a free loopback port: reads across replicas, DELETE across, a SIGKILLed holder's job claimed
 # and finished by the other, --max-deliveries, the stream's bounds, Redis stopped and restarted.
