@@ -47,6 +47,15 @@ add_test(NAME cli COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/chec
                           $<TARGET_FILE:halfway>)
 set_tests_properties(cli PROPERTIES LABELS integration TIMEOUT 120)
 
+# The gallery (examples/, docs/gallery.md) and the tutorial (examples/tutorial/,
+# docs/tutorial.md): every example rendered again through halfwayd and compared with its
+# committed PNG within the tolerance stated in the script; a mismatch leaves
+# expected | rendered | difference images in examples_diff/ of this build folder.
+add_test(NAME examples
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/check_examples.py
+                 $<TARGET_FILE:halfwayd> ${CMAKE_CURRENT_BINARY_DIR}/examples_diff)
+set_tests_properties(examples PROPERTIES LABELS integration TIMEOUT 120)
+
 # The fuzz targets' stored corpora replayed as plain tests; libFuzzer builds under HALFWAY_FUZZ.
 add_subdirectory(fuzz)
 add_subdirectory(gl)
