@@ -30,7 +30,7 @@ halfway_target_defaults(bench_predict)
 find_package(Boost 1.81 REQUIRED)
 find_package(Threads REQUIRED)
 add_executable(bench_load load.cpp)
-target_link_libraries(bench_load PRIVATE Boost::headers Threads::Threads)
+target_link_libraries(bench_load PRIVATE Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 halfway_target_defaults(bench_load)
 
 # Issue 6: parallel horizontal bands deflated into one zlib stream against the product's PNG

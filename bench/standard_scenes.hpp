@@ -23,6 +23,10 @@ namespace halfway::bench {
 struct scene_text {
     std::string before; // up to the first light's x position
     std::string after;  // the rest
+    // Request i puts the light at light_x + light_step i (a user's scene: its own x, and a step
+    // relative to it so that it is not lost in the double's rounding).
+    double light_x = 1;
+    double light_step = 1e-9;
 
     std::string with_light_x(double x) const {
         char number[32];
@@ -30,7 +34,9 @@ struct scene_text {
         return before + number + after;
     }
     // The scene for the i-th request of a run.
-    std::string request(std::uint64_t i) const { return with_light_x(1 + 1e-9 * double(i)); }
+    std::string request(std::uint64_t i) const {
+        return with_light_x(light_x + light_step * double(i));
+    }
     std::size_t size() const { return before.size() + after.size() + 1; }
 };
 
