@@ -89,18 +89,17 @@ test)
     fi
     log "all tiers"
     ctest --test-dir build --output-on-failure --parallel "$jobs"
-    log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer"
-    # Only what runs under the sanitizers (the unit tier's binaries, the daemon and the tool),
-    # not the GL tiers and benchmarks, which it never runs.
-    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHALFWAY_WERROR=ON \
-        -DHALFWAY_SANITIZE=ON >/dev/null
-    cmake --build build-asan --parallel "$jobs" --target halfway_unit_tests halfwayd
+    # One AddressSanitizer + UndefinedBehaviorSanitizer build serves the unit tier, the daemon
+    # and the fuzzers: tests/fuzz/fuzz.sh's clang-14 build (libFuzzer's coverage instrumentation
+    # costs the tests little). Only what runs under it, not the GL tiers and benchmarks.
+    log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer (clang-14, build-fuzz)"
+    tests/fuzz/fuzz.sh --build halfway_unit_tests halfwayd
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
-    ctest --test-dir build-asan --output-on-failure --parallel "$jobs" -L unit
+    ctest --test-dir build-fuzz --output-on-failure --parallel "$jobs" -L unit
     # The daemon's sessions, timers, tickets and workers race by design: its black-box test
     # against the sanitizer build is where a use-after-free or a leak there would show.
     log "the daemon's integration test under the sanitizers"
-    ctest --test-dir build-asan --output-on-failure -R '^daemon$'
+    ctest --test-dir build-fuzz --output-on-failure -R '^daemon$'
     # The same test under ThreadSanitizer: halfwayd and the halfway tool it renders against.
     # Every report goes to a file under tsan-logs as well, so that one from a daemon whose exit
     # status the test does not look at still fails the run. tests/tsan.supp holds only races

@@ -8,11 +8,21 @@
 #   tests/fuzz/fuzz.sh [SECONDS] [TARGET...]        fuzz (all targets when none are named)
 #   FUZZ_UPDATE_CORPUS=1 tests/fuzz/fuzz.sh ...      then minimise each corpus and what the run
 #                                                   found into tests/fuzz/corpus/<target>/ (-merge=1)
+#   tests/fuzz/fuzz.sh --build TARGET...            only build those targets of build-fuzz (run.sh
+#                                                   runs the unit tier and the daemon from it: one
+#                                                   ASan + UBSan build for both, not two)
 #
 # Needs clang-14 and libclang-rt-14-dev (installed if absent, as root or with sudo).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
+build_only=()
+if [ "${1:-}" = --build ]; then
+    shift
+    build_only=("$@")
+    [ ${#build_only[@]} -gt 0 ] || { echo "usage: $0 --build TARGET..." >&2; exit 2; }
+    set --
+fi
 seconds=${1:-60}
 shift || true
 all_targets=(parse_scene mesh_spans http_headers http_session)
@@ -37,9 +47,14 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 build=build-fuzz
-log "building the fuzz targets in $build"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
     -DHALFWAY_WERROR=ON -DHALFWAY_FUZZ=ON >/dev/null
+if [ ${#build_only[@]} -gt 0 ]; then
+    log "building ${build_only[*]} in $build"
+    cmake --build "$build" --parallel "$(nproc)" --target "${build_only[@]}"
+    exit 0
+fi
+log "building the fuzz targets in $build"
 cmake --build "$build" --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
 
 # Per target: the dictionary and the seed folders fuzzed along with the corpus (read only).
