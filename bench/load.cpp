@@ -21,7 +21,8 @@
 //   --header "Name: value"            sent with every request (repeatable), e.g. a deadline
 //   --samples PATH                    one CSV line per counted request: seconds since the
 //                                     counting began (due time in the open loop, send time in
-//                                     the closed one), latency ms, status (0: no answer), code
+//                                     the closed one), latency ms, status (0: no answer), code,
+//                                     Halfway-Cache
 //
 //   bench_load --port P --scene s1 --rate R [--seconds T] [--warmup W] [--connections M]
 //       open loop: request i is due at start + i / R whatever happened to the ones before.
@@ -33,7 +34,8 @@
 //
 // Answers other than 200 are counted by status (503 is the daemon's full queue) and by status
 // and problem code ("503 queue_full") and kept out of the latency figures; connection failures
-// are counted as `failed`. Requests due (open) or
+// are counted as `failed`. The 200 answers are counted by Halfway-Cache (`miss` when rendered,
+// `hit`, `joined`; `none` from a server that does not send it) in `cache`. Requests due (open) or
 // answered (closed) in the first W seconds (default 1) are not counted. Prints one line of
 // JSON on stdout for bench/load.py, and the generator's own CPU time, which shares this
 // machine's cores with the daemon.
@@ -93,7 +95,8 @@ public:
 
     struct answer {
         unsigned status;
-        std::string code; // the problem document's, for an error answer that has one
+        std::string code;  // the problem document's, for an error answer that has one
+        std::string cache; // Halfway-Cache: miss, hit (the result cache), joined (single flight)
     };
 
     // The answer, or nullopt when the connection failed.
@@ -129,7 +132,8 @@ public:
                 }
                 const auto& got = parser.get();
                 return answer{got.result_int(),
-                              got.result_int() == 200 ? std::string() : problem_code(got.body())};
+                              got.result_int() == 200 ? std::string() : problem_code(got.body()),
+                              std::string(got["Halfway-Cache"])};
             } catch (const std::exception&) {
                 // A keep-alive connection the server closed since the last answer: one retry on
                 // a new one; a second failure is the answer.
@@ -166,6 +170,7 @@ struct sample {
     double latency_ms;
     unsigned status; // 0: no answer
     std::string code;
+    std::string cache;
 };
 
 struct tally {
@@ -173,6 +178,7 @@ struct tally {
     std::vector<double> latencies_ms; // of 200 answers
     std::map<unsigned, std::uint64_t> statuses;
     std::map<std::string, std::uint64_t> codes; // "503 queue_full"
+    std::map<std::string, std::uint64_t> cache; // of 200 answers, by Halfway-Cache
     std::uint64_t failed = 0;
     double max_late_ms = 0;
     bool keep_samples = false;
@@ -184,7 +190,8 @@ struct tally {
         max_late_ms = std::max(max_late_ms, late_ms);
         if (keep_samples) {
             samples.push_back({at_s, latency_ms, answer ? answer->status : 0,
-                               answer ? answer->code : std::string("connection_failed")});
+                               answer ? answer->code : std::string("connection_failed"),
+                               answer ? answer->cache : std::string()});
         }
         if (!answer) {
             ++failed;
@@ -193,6 +200,7 @@ struct tally {
         ++statuses[answer->status];
         if (answer->status == 200) {
             latencies_ms.push_back(latency_ms);
+            ++cache[answer->cache.empty() ? std::string("none") : answer->cache];
         } else {
             ++codes[std::to_string(answer->status) + " " +
                     (answer->code.empty() ? std::string("(no problem document)") : answer->code)];
@@ -460,9 +468,10 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "bench_load: cannot write %s\n", o.samples.c_str());
             return 2;
         }
-        std::fputs("at_s,latency_ms,status,code\n", out);
+        std::fputs("at_s,latency_ms,status,code,cache\n", out);
         for (const auto& s : result.samples) {
-            std::fprintf(out, "%.6f,%.3f,%u,%s\n", s.at_s, s.latency_ms, s.status, s.code.c_str());
+            std::fprintf(out, "%.6f,%.3f,%u,%s,%s\n", s.at_s, s.latency_ms, s.status,
+                         s.code.c_str(), s.cache.c_str());
         }
         std::fclose(out);
     }
@@ -495,6 +504,7 @@ int main(int argc, char** argv) {
         {"max_ms", ms(100)},
         {"statuses", statuses},
         {"codes", result.codes},
+        {"cache", result.cache},
         {"failed", result.failed},
         {"late_ms", result.max_late_ms},
         {"generator_cpu_s", cpu},

@@ -51,6 +51,14 @@ add_test(NAME python_client
                  $<TARGET_FILE:halfwayd>)
 set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 300)
 
+# clients/loadtest: halfway_load.py (driving bench_load) with a user's scene file, closed and open
+# loop, its report, errors and plot; halfway.lua under wrk.
+find_program(HALFWAY_WRK wrk PATHS /usr/bin)
+add_test(NAME loadtest
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_loadtest.py
+                 $<TARGET_FILE:halfwayd> $<TARGET_FILE:bench_load> ${HALFWAY_WRK})
+set_tests_properties(loadtest PROPERTIES LABELS integration TIMEOUT 300)
+
 # The shared job store (--job-store redis://): two replicas over a redis-server the test starts
 # on a free loopback port: reads across replicas, DELETE across, a SIGKILLed holder's job claimed
 # and finished by the other, --max-deliveries, the stream's bounds, Redis stopped and restarted.
