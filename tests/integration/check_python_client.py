@@ -15,6 +15,7 @@ offline. Reuses check_daemon.py's daemon and checks. Standard library only.
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -24,7 +25,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import check_daemon  # noqa: E402
-from check_daemon import Daemon, busy_workers, check, metric, scrape, wait_until  # noqa: E402
+from check_daemon import Daemon, busy_workers, check, wait_until  # noqa: E402
 
 CLIENT_ROOT = os.path.join(check_daemon.ROOT, "clients", "python")
 sys.path.insert(0, CLIENT_ROOT)
@@ -110,18 +111,23 @@ def check_render(client, default_scene, scratch):
     return from_path
 
 
+def jobs_done(daemon):
+    """halfway_jobs_total{status="done"}: every render a worker finished. Read alone, so that
+    this test does not depend on the rest of the exposition (check_daemon checks that)."""
+    _, _, body = daemon.request("GET", "/metrics")
+    found = re.search(r'^halfway_jobs_total\{status="done"\} (\S+)$', body.decode(), re.M)
+    return float(found.group(1)) if found else None
+
+
 def check_validate(daemon, client, default_scene, rendered):
     check(client.validate(default_scene) == rendered.etag,
           "validate: a valid scene's ETag is its image's")
-    before = scrape(daemon, "validate")
+    before = jobs_done(daemon)
     unseen = check_daemon.scene_with(96, 96, light_red=0.25)
     etag = client.validate(unseen)
-    after = scrape(daemon, "validate")
-    check(metric(before, "halfway_jobs_total", status="done") >= 1 and
-          metric(after, "halfway_jobs_total", status="done") ==
-          metric(before, "halfway_jobs_total", status="done"),
-          "validate: renders nothing", (metric(before, "halfway_jobs_total", status="done"),
-                                        metric(after, "halfway_jobs_total", status="done")))
+    after = jobs_done(daemon)
+    check(before is not None and before >= 1 and after == before, "validate: renders nothing",
+          (before, after))
     check(client.render(unseen).etag == etag, "validate: the ETag the render then has")
     error = expect_error(lambda: client.validate(BAD_ATTENUATION), 400, "invalid_value",
                          "validate: zero attenuation")
