@@ -9,8 +9,8 @@ errors from bad scenes and a bad deadline, validate (the ETag, nothing rendered)
 image before done is 409 not_ready, cancel, wait, image, removal), 503 queue_full retried after
 Retry-After until it succeeds and raised with retries=0 (--workers=1 --queue-capacity=1 and
 slow scenes); the CLI: one scene to a file, several into a folder with --concurrency, an
-invalid scene exiting 1 with its code, pointer and detail; and `pip install` of the package,
-offline. Reuses check_daemon.py's daemon and checks. Standard library only.
+invalid scene exiting 1 with its code, pointer and detail; `pip install` of the package,
+offline; and `mypy --strict` on it. Reuses check_daemon.py's daemon and checks. Standard library only.
 """
 
 import json
@@ -298,6 +298,15 @@ def check_pip_install(scratch):
           "pip install: the installed package imports", done.stdout + done.stderr)
 
 
+def check_types(scratch):
+    """The package's type hints hold (it ships py.typed, so its users' checkers read them)."""
+    done = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--cache-dir",
+                           os.path.join(scratch, "mypy"), os.path.join(CLIENT_ROOT,
+                                                                        "halfway_client")],
+                          capture_output=True, text=True, timeout=180)
+    check(done.returncode == 0, "mypy --strict halfway_client", (done.stdout + done.stderr)[-2000:])
+
+
 def main():
     if len(sys.argv) != 2:
         print(__doc__)
@@ -322,6 +331,7 @@ def main():
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-3000:])
         check_retries(binary)
         check_pip_install(scratch)
+        check_types(scratch)
     print(f"python_client: {check_daemon.passed} passed, {check_daemon.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
     return 1 if check_daemon.failed else 0
