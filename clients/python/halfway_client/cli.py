@@ -7,10 +7,11 @@ its code, pointer and detail, and every further fault, on stderr), 2 for a usage
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import os
+import queue
 import sys
+import threading
 from typing import List, Optional, Sequence, Tuple
 
 from .client import Client, HalfwayError, RenderResult, media_type_for
@@ -73,35 +74,44 @@ def _render(arguments: argparse.Namespace) -> int:
         print(f"-o {arguments.out}: several scenes need a folder", file=sys.stderr)
         return 2
     outputs = _output_paths(arguments.scenes, arguments.out, arguments.format)
-    jobs = list(zip(arguments.scenes, outputs))
+    pending = queue.SimpleQueue()  # type: queue.SimpleQueue[Tuple[str, str]]
+    for job in zip(arguments.scenes, outputs):
+        pending.put(job)
+    lock = threading.Lock()
+    failures = 0
 
-    def render_all(share: List[Tuple[str, str]]) -> List[Tuple[str, Optional[str]]]:
-        # One thread's scenes on that thread's own client (one connection each).
-        results: List[Tuple[str, Optional[str]]] = []
+    def report(line: str, ok: bool) -> None:
+        nonlocal failures
+        with lock:  # whole lines, in the order the images come
+            print(line, file=sys.stdout if ok else sys.stderr, flush=True)
+            failures += not ok
+
+    def render_pending() -> None:
+        # Each thread takes the next scene as it is free, on its own client (one connection).
         with _client(arguments) as client:
-            for scene, out in share:
+            while True:
+                try:
+                    scene, out = pending.get_nowait()
+                except queue.Empty:
+                    return
                 try:
                     image = client.render(_read_scene(scene), arguments.format,
                                           arguments.deadline_ms)
+                    with open(out, "wb") as file:
+                        file.write(image)
                 except HalfwayError as error:
-                    results.append((_describe_error(scene, error), None))
-                    continue
+                    report(_describe_error(scene, error), False)
                 except OSError as error:
-                    results.append((f"{scene}: {error}", None))
-                    continue
-                with open(out, "wb") as file:
-                    file.write(image)
-                results.append((_describe_image(scene, out, image), out))
-        return results
+                    report(f"{scene}: {error}", False)
+                else:
+                    report(_describe_image(scene, out, image), True)
 
-    threads = max(1, min(arguments.concurrency, len(jobs)))
-    shares = [jobs[i::threads] for i in range(threads)]
-    failures = 0
-    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
-        for results in pool.map(render_all, shares):
-            for line, out in results:
-                print(line, file=sys.stdout if out else sys.stderr)
-                failures += out is None
+    threads = [threading.Thread(target=render_pending)
+               for _ in range(max(1, min(arguments.concurrency, len(outputs))))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
     return 1 if failures else 0
 
 
