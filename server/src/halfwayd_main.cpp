@@ -144,7 +144,7 @@ std::vector<option> make_options() {
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",
                            std::to_string((defaults.*field).count()),
-                           [field](server::server_config& c, std::string_view v) {
+                           [field = field](server::server_config& c, std::string_view v) {
                                std::uint64_t ms = 0;
                                if (auto e = parse_number(v, ms, std::uint64_t{1}); !e.empty()) {
                                    return e;
@@ -192,7 +192,7 @@ std::vector<option> make_options() {
     };
     for (const auto& [name, description, field] : budgets) {
         options.push_back({name, description, std::to_string(defaults.*field),
-                           [field](server::server_config& c, std::string_view v) {
+                           [field = field](server::server_config& c, std::string_view v) {
                                return parse_number(v, c.*field, std::uint64_t{0});
                            }});
     }
@@ -207,7 +207,7 @@ std::vector<option> make_options() {
     };
     for (const auto& [name, description, field] : costs) {
         options.push_back({name, description, std::to_string(std::lround(defaults.*field)),
-                           [field](server::server_config& c, std::string_view v) {
+                           [field = field](server::server_config& c, std::string_view v) {
                                return parse_number(v, c.*field, 1.0);
                            }});
     }
@@ -281,7 +281,7 @@ std::vector<option> make_options() {
     };
     for (const auto& [name, description, field] : faults) {
         options.push_back(
-            {name, description, "0", [field](server::server_config& c, std::string_view v) {
+            {name, description, "0", [field = field](server::server_config& c, std::string_view v) {
                  return parse_number(v, c.*field, std::uint32_t{0});
              }});
     }
