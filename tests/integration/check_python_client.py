@@ -10,9 +10,12 @@ image before done is 409 not_ready, cancel, wait, image, removal), 503 queue_ful
 Retry-After until it succeeds and raised with retries=0 (--workers=1 --queue-capacity=1 and
 slow scenes); the CLI: one scene to a file, several into a folder with --concurrency, an
 invalid scene exiting 1 with its code, pointer and detail; `pip install` of the package,
-offline; and `mypy --strict` on it. Reuses check_daemon.py's daemon and checks. Standard library only.
+offline; `mypy --strict` on it; and a kept-alive connection that the daemon closed while idle
+(--idle-timeout-ms=300) reopened. Reuses check_daemon.py's daemon and checks. Standard library
+only.
 """
 
+import http.client
 import json
 import os
 import re
@@ -187,9 +190,20 @@ def fill_queue(daemon, url, light):
 
 
 def check_retries(binary):
-    daemon = Daemon(binary, "--workers=1", "--queue-capacity=1")
+    # A short idle timeout: the daemon closes a kept-alive connection under the client's feet.
+    daemon = Daemon(binary, "--workers=1", "--queue-capacity=1", "--idle-timeout-ms=300")
     url = f"http://{daemon.host}:{daemon.port}"
     try:
+        with Client(url, retries=0) as kept:
+            kept.render(check_daemon.scene_with(32, 32, light_red=0.9))
+            time.sleep(1.0)
+            try:
+                image = kept.render(check_daemon.scene_with(32, 32, light_red=0.95))
+                check(image.startswith(check_daemon.PNG_SIGNATURE),
+                      "keep-alive: a connection the daemon closed while idle is reopened")
+            except (OSError, http.client.HTTPException) as error:
+                check(False, "keep-alive: a connection the daemon closed while idle is reopened",
+                      repr(error))
         threads, results = fill_queue(daemon, url, 0.5)
         patient = Client(url, retries=20, max_retry_wait=1.0)
         image = patient.render(check_daemon.scene_with(64, 64, light_red=0.6))
