@@ -79,6 +79,16 @@ bool wants_float_samples(image_format format) {
 encoded_image encode(const image& picture, image_format format,
                      protocol::compression_preset compression) {
     encoded_image result;
+    // EXR stores associated alpha; PNG and TIFF store straight alpha. The renderer makes each
+    // kind for its format (render_options::float_samples), so a mismatch is a caller's error.
+    const bool wants_premultiplied = format == image_format::exr && picture.channels == 4;
+    if (picture.premultiplied_alpha != wants_premultiplied) {
+        result.error = std::string(entry(format).name) + " needs " +
+                       (wants_premultiplied ? "premultiplied" : "straight") +
+                       " alpha, and the image holds " +
+                       (picture.premultiplied_alpha ? "premultiplied" : "straight") + " alpha";
+        return result;
+    }
     if (format == image_format::png && !picture.is_float()) {
         if (picture.samples_8bit.size() != picture.sample_count()) {
             result.error = "the image holds " + std::to_string(picture.samples_8bit.size()) +
@@ -108,9 +118,11 @@ encoded_image encode(const image& picture, image_format format,
                                                      : OIIO::TypeDesc::UINT8);
     if (picture.channels == 4) {
         spec.alpha_channel = 3;
-        // Our samples are straight alpha already; without this OpenImageIO would divide the
-        // colour by alpha a second time on the way out (its PNG writer expects associated alpha).
-        spec.attribute("oiio:UnassociatedAlpha", 1);
+        if (!picture.premultiplied_alpha) {
+            // Straight samples: without this OpenImageIO would divide the colour by alpha a
+            // second time on the way out (its PNG and TIFF writers expect associated alpha).
+            spec.attribute("oiio:UnassociatedAlpha", 1);
+        }
     }
     // The attribute holds a pointer to the proxy: its value is the address of that pointer.
     OIIO::Filesystem::IOProxy* proxy = &memory;

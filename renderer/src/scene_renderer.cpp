@@ -755,10 +755,19 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, raw.data());
         const std::size_t channels = picture.channels;
         const std::size_t image_width = picture.width;
-        std::vector<float> straight(image_width * key.height * channels);
+        // Float output (EXR) keeps the framebuffer's premultiplied colour, as OpenEXR expects.
+        // 8-bit output is straight alpha: only a translucent background makes alpha below 1
+        // (over an opaque one it is 1 whatever the objects), so only then is colour divided by
+        // alpha, and where nothing covers the pixel (alpha 0) it is the background's colour
+        // rather than the premultiplied zero.
+        picture.premultiplied_alpha = options.float_samples && channels == 4;
+        const bool straighten = !options.float_samples && bg.a < 1;
+        const std::array<float, 3> uncovered{static_cast<float>(bg.r), static_cast<float>(bg.g),
+                                             static_cast<float>(bg.b)};
+        std::vector<float> samples(image_width * key.height * channels);
         for (std::size_t y = 0; y < key.height; ++y) {
             const float* source = raw.data() + (key.height - 1 - y) * row_pixels * 4;
-            float* out = straight.data() + y * image_width * channels;
+            float* out = samples.data() + y * image_width * channels;
             for (std::size_t x = 0; x < image_width; ++x) {
                 // The mean of the pixel's columns, still premultiplied (a box filter).
                 std::array<float, 4> sum{};
@@ -771,22 +780,24 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
                     v /= static_cast<float>(supersample);
                 }
                 const float a = sum[3];
-                // Back from premultiplied: where nothing covers the pixel, colour is 0.
-                const float inverse = a > 0 ? 1.0f / a : 0.0f;
-                for (std::size_t c = 0; c < 3; ++c) {
-                    out[channels * x + c] = opaque ? sum[c] : sum[c] * inverse;
+                if (straighten) {
+                    if (a > 0) {
+                        const float inverse = 1.0f / a;
+                        for (std::size_t c = 0; c < 3; ++c) {
+                            sum[c] *= inverse;
+                        }
+                    } else {
+                        std::copy(uncovered.begin(), uncovered.end(), sum.begin());
+                    }
                 }
-                if (channels == 4) {
-                    out[channels * x + 3] = a;
-                }
+                std::copy_n(sum.begin(), channels, out + channels * x);
             }
         }
         if (options.float_samples) {
-            picture.samples_float = std::move(straight);
+            picture.samples_float = std::move(samples);
         } else {
-            picture.samples_8bit.resize(straight.size());
-            std::transform(straight.begin(), straight.end(), picture.samples_8bit.begin(),
-                           quantize);
+            picture.samples_8bit.resize(samples.size());
+            std::transform(samples.begin(), samples.end(), picture.samples_8bit.begin(), quantize);
         }
     }
     glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);

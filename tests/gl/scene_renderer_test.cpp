@@ -4,6 +4,7 @@
 // and coverage against analytic values. Tolerances are for Mesa llvmpipe (22.3.6, float32
 // shader arithmetic): 1/255 per channel, as the renderer issue asks.
 
+#include "png_reference_decoder.hpp"
 #include "reference_lighting.hpp"
 #include "scene_test_support.hpp"
 
@@ -18,6 +19,7 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -465,6 +467,73 @@ TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
     ASSERT_EQ(back.channels, 3);
     EXPECT_FLOAT_EQ(back.pixels[0], 3.0f);
     EXPECT_FLOAT_EQ(back.pixels[1], 0.5f);
+}
+
+// The background colour as given (docs/protocol.md section 8): a multisampled disc (a sphere
+// lit by its emission only) over a
+// translucent and over a fully transparent background, its PNG against the EXR of the same
+// scene. The EXR is decoded by OpenImageIO and the PNG by the test's own decoder, so neither
+// side is the renderer's read-back. Where the EXR shows no coverage (its alpha is the
+// background's), the PNG holds the background's colour, round(c * 255), and its alpha; where
+// coverage is partial, the PNG's colour is the EXR's premultiplied colour over its alpha,
+// within half a level (8-bit rounding) plus 0.3 of a level (the EXR's half floats: 2^-11
+// relative each for colour and alpha); and the EXR itself is premultiplied: the background's
+// colour times its alpha where nothing covers a pixel, the disc's colour where it is covered.
+TEST_F(SceneRenderer, StraightAlphaOutputsCarryTheBackgroundColourExrStaysPremultiplied) {
+    for (const double background_alpha : {0.5, 0.0}) {
+        SCOPED_TRACE(background_alpha);
+        const auto scene = parse(
+            R"({"image": {"width": 48, "height": 48, "samples": 4, "background": [0.2, 0.4, 0.8, )" +
+            std::to_string(background_alpha) + R"(]}, "camera": {"projection": "orthographic"},
+            "objects": [{"mesh": {"sphere": {"radius": 0.6, "slices": 64, "stacks": 32}},
+                         "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0],
+                                      "specular": [0, 0, 0], "emission": [1, 0.5, 0.1]}}]})");
+        const auto png_file =
+            renderer::encode(render(scene), renderer::image_format::png, scene.output.compression);
+        ASSERT_TRUE(png_file.error.empty()) << png_file.error;
+        const auto png = halfway::test_support::decode_png(png_file.bytes);
+        ASSERT_TRUE(png.error.empty()) << png.error;
+        ASSERT_EQ(png.channels, 4u);
+        const auto exr_file = renderer::encode(render(scene, true), renderer::image_format::exr,
+                                               scene.output.compression);
+        ASSERT_TRUE(exr_file.error.empty()) << exr_file.error;
+        const auto exr = decode(exr_file.bytes, "in.exr");
+        ASSERT_EQ(exr.channels, 4);
+        ASSERT_EQ(png.samples.size(), exr.pixels.size());
+
+        const std::array<double, 3> background{0.2, 0.4, 0.8};
+        const std::array<double, 3> disc{1, 0.5, 0.1};
+        const double half_float = 1.0 / 2048;
+        std::size_t uncovered = 0, partial = 0, covered = 0;
+        for (std::size_t at = 0; at < exr.pixels.size(); at += 4) {
+            const double alpha = exr.pixels[at + 3];
+            if (std::abs(alpha - background_alpha) <= half_float) {
+                ++uncovered;
+                for (std::size_t c = 0; c < 3; ++c) {
+                    ASSERT_EQ(png.samples[at + c], std::lround(background[c] * 255)) << at;
+                    ASSERT_NEAR(exr.pixels[at + c], background[c] * background_alpha, half_float)
+                        << at;
+                }
+                ASSERT_EQ(png.samples[at + 3], std::lround(background_alpha * 255)) << at;
+            } else if (alpha >= 1 - half_float) {
+                ++covered;
+                for (std::size_t c = 0; c < 3; ++c) {
+                    ASSERT_NEAR(exr.pixels[at + c], disc[c], half_float) << at;
+                    ASSERT_EQ(png.samples[at + c], std::lround(disc[c] * 255)) << at;
+                }
+            } else {
+                ++partial;
+                for (std::size_t c = 0; c < 3; ++c) {
+                    const double straight = exr.pixels[at + c] / alpha;
+                    ASSERT_NEAR(png.samples[at + c], 255 * straight, 0.5 + 0.3) << at;
+                }
+                ASSERT_NEAR(png.samples[at + 3], 255 * alpha, 0.5 + 0.3) << at;
+            }
+        }
+        EXPECT_GT(uncovered, 500u);
+        EXPECT_GT(covered, 500u);
+        EXPECT_GT(partial, 20u) << "multisampled edges";
+    }
 }
 
 } // namespace
