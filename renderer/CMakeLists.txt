@@ -28,6 +28,7 @@ add_library(halfway_renderer
     src/render_cost.cpp
     src/scene_renderer.cpp
     src/shader_variant.cpp
+    src/teapot.cpp
     src/triangulate.cpp
 )
 add_library(halfway::renderer ALIAS halfway_renderer)

@@ -135,6 +135,13 @@ struct mesh_to_json {
         tessellation(out, t);
         return {{"torus", out}};
     }
+    json operator()(const teapot& t) const {
+        json out{{"size", number(t.size)}, {"subdivisions", count(t.subdivisions)}};
+        if (const automatic_tessellation* automatic = automatic_of(t)) {
+            out["max_error"] = number(automatic->max_error);
+        }
+        return {{"teapot", out}};
+    }
     json operator()(const explicit_mesh& m) const {
         if (digests) {
             return {{"sha256", mesh_digest(m)}};

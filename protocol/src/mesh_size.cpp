@@ -121,6 +121,26 @@ std::optional<mesh_size> size_of(const torus& t) {
     return make(grid_vertices(g.slices, g.stacks), n(2) * n(g.slices) * n(g.stacks));
 }
 
+std::uint32_t teapot_worst_case(const teapot& t) {
+    if (const auto fixed = t.subdivisions.fixed()) {
+        return *fixed;
+    }
+    std::uint32_t subdivisions = auto_subdivisions_bound;
+    while (32 * std::uint64_t{subdivisions} * subdivisions >
+               t.subdivisions.automatic()->max_tessellation &&
+           subdivisions / 2 >= teapot::min_subdivisions) {
+        subdivisions /= 2;
+    }
+    return subdivisions;
+}
+
+// 32 patches of (n + 1)^2 vertices and 2 n^2 triangles, less the n of zero area in each of the
+// 8 patches with a collapsed edge (primitives.hpp, build_teapot).
+std::optional<mesh_size> size_of(const teapot& t) {
+    const std::uint64_t s = teapot_worst_case(t);
+    return make(n(32) * (n(s) + n(1)) * (n(s) + n(1)), n(64) * n(s) * n(s) - n(8) * n(s));
+}
+
 std::optional<mesh_size> size_of(const explicit_mesh& m) {
     checked corners = n(0);
     checked triangles = n(0);
@@ -142,6 +162,10 @@ grid_size most_auto_may_choose(const torus& shape) {
     return worst_case(shape);
 }
 
+std::uint32_t most_auto_may_choose(const teapot& shape) {
+    return teapot_worst_case(shape);
+}
+
 std::optional<mesh_size> drawn_size(const mesh& shape) {
     return std::visit([](const auto& s) { return size_of(s); }, shape);
 }
@@ -152,6 +176,9 @@ std::optional<std::uint64_t> tessellation(const mesh& shape) {
         checked operator()(const cylinder& c) const { return n(c.slices) * n(c.stacks); }
         checked operator()(const cone& c) const { return n(c.slices) * n(c.stacks); }
         checked operator()(const torus& t) const { return cells(worst_case(t)); }
+        checked operator()(const teapot& t) const {
+            return n(32) * n(teapot_worst_case(t)) * n(teapot_worst_case(t));
+        }
         checked operator()(const plane& p) const { return n(p.divisions_x) * n(p.divisions_z); }
         checked operator()(const box&) const { return n(0); }
         checked operator()(const explicit_mesh&) const { return n(0); }

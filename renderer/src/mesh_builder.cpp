@@ -236,6 +236,8 @@ mesh_data build_mesh(const protocol::mesh& shape, const stop_predicate& should_s
                 return build_cone(s, should_stop);
             } else if constexpr (std::is_same_v<kind, protocol::torus>) {
                 return build_torus(s, should_stop);
+            } else if constexpr (std::is_same_v<kind, protocol::teapot>) {
+                return build_teapot(s, should_stop);
             } else {
                 return build_explicit_mesh(s, should_stop);
             }

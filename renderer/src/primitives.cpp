@@ -1,6 +1,10 @@
 #include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/teapot_patches.hpp>
 #include <halfway/renderer/primitives.hpp>
+#include <halfway/renderer/teapot.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -58,6 +62,25 @@ std::uint32_t fixed_count(const protocol::tessellation_count& count) {
     throw std::invalid_argument(
         "an \"auto\" slices or stacks reached the geometry builder unresolved "
         "(renderer::resolve_auto_tessellation chooses it)");
+}
+
+// The point k / n of the cubic Bezier curve c (a patch's edge), evaluated in whichever
+// direction puts the lexicographically smaller end point first, so that the two patches sharing
+// the edge (in either direction) get the same bits; a curve collapsed to a point is that point.
+glm::dvec3 edge_point(std::array<glm::dvec3, 4> c, std::uint32_t k, std::uint32_t n) {
+    if (c[1] == c[0] && c[2] == c[0] && c[3] == c[0]) {
+        return c[0];
+    }
+    const auto less = [](const glm::dvec3& a, const glm::dvec3& b) {
+        return std::lexicographical_compare(&a.x, &a.x + 3, &b.x, &b.x + 3);
+    };
+    if (less(c[3], c[0]) || (c[3] == c[0] && less(c[2], c[1]))) {
+        std::reverse(c.begin(), c.end());
+        k = n - k;
+    }
+    const double t = double(k) / double(n);
+    const double s = double(n - k) / double(n);
+    return s * s * s * c[0] + 3 * t * s * s * c[1] + 3 * t * t * s * c[2] + t * t * t * c[3];
 }
 
 // Reserves exactly what protocol::drawn_size says the primitive draws: the counts live in one
@@ -306,6 +329,64 @@ mesh_data build_torus(const protocol::torus& shape, const stop_predicate& should
             const index_t d = a + 1;       // (i, j+1)
             add_triangle(mesh, a, b, c);
             add_triangle(mesh, a, c, d);
+        }
+    }
+    return mesh;
+}
+
+mesh_data build_teapot(const protocol::teapot& shape, const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
+    const std::uint32_t n = fixed_count(shape.subdivisions);
+    mesh_data mesh;
+    reserve(mesh, shape);
+    const index_t row = n + 1;
+    for (std::size_t p = 0; p < protocol::teapot_data::patch_count; ++p) {
+        const teapot::control_net& net = teapot::patch(p);
+        const std::array<glm::dvec3, 4> first_row = net[0];
+        const std::array<glm::dvec3, 4> last_row = net[3];
+        const std::array<glm::dvec3, 4> first_column{net[0][0], net[1][0], net[2][0], net[3][0]};
+        const std::array<glm::dvec3, 4> last_column{net[0][3], net[1][3], net[2][3], net[3][3]};
+        const auto is_point = [](const std::array<glm::dvec3, 4>& c) {
+            return c[1] == c[0] && c[2] == c[0] && c[3] == c[0];
+        };
+        const index_t base = next_index(mesh);
+        for (std::uint32_t i = 0; i <= n; ++i) {
+            poll.step(row);
+            const double v = double(i) / double(n);
+            for (std::uint32_t j = 0; j <= n; ++j) {
+                const double u = double(j) / double(n);
+                const teapot::patch_derivatives d = teapot::derivatives(p, u, v);
+                glm::dvec3 position = d.position;
+                if (i == 0 || i == n) {
+                    position = edge_point(i == 0 ? first_row : last_row, j, n);
+                } else if (j == 0 || j == n) {
+                    position = edge_point(j == 0 ? first_column : last_column, i, n);
+                }
+                add_vertex(mesh, teapot::to_object_space(position, shape.size),
+                           teapot::normal_to_object_space(teapot::normal(d, u, v)));
+            }
+        }
+        // Only the knob's and the bottom's first rows collapse; the columns are handled alike.
+        const bool first_row_point = is_point(first_row);
+        const bool last_row_point = is_point(last_row);
+        const bool first_column_point = is_point(first_column);
+        const bool last_column_point = is_point(last_column);
+        for (index_t i = 0; i < n; ++i) {
+            poll.step(2 * std::size_t{n});
+            for (index_t j = 0; j < n; ++j) {
+                const index_t a = base + i * row + j; // (i, j)
+                const index_t b = a + 1;              // (i, j+1)
+                const index_t d = a + row;            // (i+1, j)
+                const index_t c = d + 1;              // (i+1, j+1)
+                // (i, j) (i, j+1) (i+1, j+1): zero area when row i or column j+1 is a point.
+                if (!(i == 0 && first_row_point) && !(j + 1 == n && last_column_point)) {
+                    add_triangle(mesh, a, b, c);
+                }
+                // (i, j) (i+1, j+1) (i+1, j): zero area when row i+1 or column j is a point.
+                if (!(i + 1 == n && last_row_point) && !(j == 0 && first_column_point)) {
+                    add_triangle(mesh, a, c, d);
+                }
+            }
         }
     }
     return mesh;

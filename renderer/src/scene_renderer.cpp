@@ -215,6 +215,8 @@ std::optional<std::string> geometry_key(const protocol::mesh& shape) {
     } else if (const auto* t = std::get_if<protocol::torus>(&shape)) {
         std::snprintf(key, sizeof key, "torus %a %a %u %u", t->major_radius, t->minor_radius,
                       count_of(t->slices), count_of(t->stacks));
+    } else if (const auto* pot = std::get_if<protocol::teapot>(&shape)) {
+        std::snprintf(key, sizeof key, "teapot %a %u", pot->size, count_of(pot->subdivisions));
     } else {
         const auto& m = std::get<protocol::explicit_mesh>(shape);
         if (m.digest.empty()) {

@@ -6,5 +6,6 @@ halfway_add_gtest(geometry_test TIER unit
         newell_test.cpp
         normal_matrix_test.cpp
         primitives_test.cpp
+        teapot_test.cpp
         triangulate_test.cpp
     LIBS halfway::renderer)

@@ -36,13 +36,19 @@ struct grid_size {
 grid_size most_auto_may_choose(const sphere& shape);
 grid_size most_auto_may_choose(const torus& shape);
 
+// A teapot's "auto" subdivisions: at most auto_subdivisions_bound (32 x 128^2 cells, the
+// sphere's 1024 x 512), halved while 32 n^2 is past the max_tessellation its "auto" was parsed
+// under and n / 2 >= 1; a fixed count as it is.
+inline constexpr std::uint32_t auto_subdivisions_bound = 128;
+std::uint32_t most_auto_may_choose(const teapot& shape);
+
 // What a mesh costs to draw; for an "auto" count, the most it may choose (most_auto_may_choose).
 // Overflow-checked; nullopt when a count does not fit in 64 bits.
 std::optional<mesh_size> drawn_size(const mesh& shape);
 
-// slices x stacks for the tessellated primitives (divisions_x x divisions_z for a plane), with
-// an "auto" count at the most it may choose; 0 for the box and for explicit meshes; nullopt on
-// overflow.
+// slices x stacks for the tessellated primitives (divisions_x x divisions_z for a plane,
+// 32 subdivisions^2 for a teapot), with an "auto" count at the most it may choose; 0 for the box
+// and for explicit meshes; nullopt on overflow.
 std::optional<std::uint64_t> tessellation(const mesh& shape);
 
 } // namespace halfway::protocol

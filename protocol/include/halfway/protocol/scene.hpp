@@ -176,6 +176,21 @@ constexpr const automatic_tessellation* automatic_of(const Primitive& shape) noe
     return shape.slices.is_automatic() ? shape.slices.automatic() : shape.stacks.automatic();
 }
 
+// Newell's teapot (protocol/teapot_patches.hpp): its 32 bicubic patches, each cut into
+// subdivisions x subdivisions cells (docs/geometry.md has the counts), scaled to `size` high and
+// centred on its bounding box, the lid up (+y) and the spout towards +x.
+struct teapot {
+    static constexpr std::uint32_t min_subdivisions = 1;
+
+    double size = 1;                      // height
+    tessellation_count subdivisions = 8u; // >= 1, or "auto"
+};
+
+// The "auto" of a teapot: that of its subdivisions; nullptr when fixed.
+constexpr const automatic_tessellation* automatic_of(const teapot& shape) noexcept {
+    return shape.subdivisions.automatic();
+}
+
 enum class normals_mode { smooth, flat };
 
 // An explicit mesh, already checked: positions.size() is a multiple of 3, every index is in
@@ -195,7 +210,7 @@ struct explicit_mesh {
     std::size_t vertex_count() const { return positions.size() / 3; }
 };
 
-using mesh = std::variant<sphere, box, plane, cylinder, cone, torus, explicit_mesh>;
+using mesh = std::variant<sphere, box, plane, cylinder, cone, torus, teapot, explicit_mesh>;
 
 struct object {
     mesh shape;

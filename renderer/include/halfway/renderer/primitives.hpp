@@ -85,4 +85,18 @@ mesh_data build_cone(const protocol::cone& shape, const stop_predicate& should_s
 //   triangles = 2 slices stacks
 mesh_data build_torus(const protocol::torus& shape, const stop_predicate& should_stop = {});
 
+// Newell's teapot (teapot.hpp): each of its 32 patches, in the order of
+// protocol/teapot_patches.hpp, is an (n + 1) x (n + 1) grid of vertices, n = subdivisions:
+// vertex (i, j) of patch p, at u = j / n, v = i / n, has index p (n + 1)^2 + i (n + 1) + j, its
+// position and normal evaluated from the patch in double and brought to object space by
+// teapot::to_object_space. A vertex on a patch's edge is evaluated from that edge's cubic alone,
+// always in the same direction, so the neighbouring patch's copy of it is the same bit for bit
+// and the surface has no cracks. Quad (i, j) (i, j+1) (i+1, j+1) (i+1, j) gives the triangles
+// (i, j) (i, j+1) (i+1, j+1) and (i, j) (i+1, j+1) (i+1, j); where an edge of the patch is a
+// single point (the first row of the knob's four patches and of the bottom's four) the triangle
+// with two corners on it has zero area and is left out.
+//   vertices  = 32 (n + 1)^2
+//   triangles = 64 n^2 - 8 n
+mesh_data build_teapot(const protocol::teapot& shape, const stop_predicate& should_stop = {});
+
 } // namespace halfway::renderer
