@@ -54,7 +54,8 @@ def check_run(out, run):
     what = f"report: {run['label']}"
     rows = samples_of(out, run)
     answered = [row for row in rows if row["status"] == "200"]
-    check(run["requests"] == len(rows) > 0, f"{what}: requests counted", (run["requests"], len(rows)))
+    check(run["requests"] == len(rows) > 0, f"{what}: requests counted",
+          (run["requests"], len(rows)))
     check(run["ok"] == len(answered) > 0 and run["throughput"] > 0,
           f"{what}: answers and throughput", (run["ok"], run["throughput"]))
     percentiles = [run[key] for key in ("p50_ms", "p90_ms", "p99_ms", "max_ms")]

@@ -217,7 +217,8 @@ def check_retries(binary):
 
         threads, _ = fill_queue(daemon, url, 0.7)
         impatient = Client(url, retries=0)
-        error = expect_error(lambda: impatient.render(check_daemon.scene_with(64, 64, light_red=0.8)),
+        small = check_daemon.scene_with(64, 64, light_red=0.8)
+        error = expect_error(lambda: impatient.render(small),
                              503, "queue_full", "retries=0: a full queue raises")
         check(error is not None and error.retry_after == 1 and impatient.retried == 0,
               "retries=0: Retry-After 1 on the error, no retry", error and error.retry_after)
