@@ -7,15 +7,36 @@
 --
 -- The scene file is the first argument after `--` (or $HALFWAY_SCENE); a second argument
 -- `none` sends it unchanged every time (the cache then answers all but the first). Request n of
--- thread t puts the first light's x at x (1 + 1e-12 (t 10^9 + n)) (1e-12 (...) when x is 0): the
--- first number after the first "position" that follows "lights" in the file.
+-- thread t puts the first light's x at x (1 + 1e-12 (B + t 10^6 + n)) (1e-12 (...) when x is
+-- 0), x being the first number after the first "position" that follows "lights" in the file and
+-- B a block drawn at random (/dev/urandom) per invocation, one of 1000 multiples of 10^6, so
+-- that a second invocation against the same daemon does not meet the first one's cached images
+-- (unless both draw the same block), and so that the light moves by at most about 1e-3 x.
 -- The last line is one JSON object: requests, statuses, cache, latency percentiles in ms.
 
 local threads = {}
 local thread_number = 0
+local block = nil
+
+local function random_block()
+   local seed = os.time()
+   local source = io.open("/dev/urandom", "rb")
+   if source then
+      local bytes = source:read(4)
+      source:close()
+      seed = 0
+      for i = 1, #bytes do
+         seed = seed * 256 + bytes:byte(i)
+      end
+   end
+   math.randomseed(seed)
+   return math.random(0, 999) * 1e6
+end
 
 function setup(thread)
+   block = block or random_block()
    thread:set("id", thread_number)
+   thread:set("first", block + thread_number * 1e6)
    thread_number = thread_number + 1
    table.insert(threads, thread)
 end
@@ -52,7 +73,7 @@ function init(args)
    after = text:sub(open + 1 + #number)
    x = tonumber(number)
    step = 1e-12 * (x == 0 and 1 or math.abs(x))
-   sent = id * 1e9
+   sent = first
 end
 
 function request()
