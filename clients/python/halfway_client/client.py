@@ -165,7 +165,8 @@ class HalfwayError(Exception):
             return cls(status, None, text or http.client.responses.get(status, "error"),
                        retry_after=retry_after, headers=headers)
         errors = document.get("errors")
-        return cls(int(document.get("status", status)), document.get("code"),
+        # The answer's own status: the document's repeats it (RFC 9457), and is only advisory.
+        return cls(status, document.get("code"),
                    str(document.get("detail", "")), pointer=document.get("pointer"),
                    errors=errors if isinstance(errors, list) else None,
                    title=document.get("title"), type=document.get("type"),
