@@ -10,7 +10,9 @@ DIFF_DIR/NAME.diff.png (expected | rendered | difference: differing pixels red, 
 but within the tolerance yellow, the rest the expected image darkened) and DIFF_DIR/NAME.png (the
 new render, to commit if the change is intended). docs/gallery.md shows every example and links
 its scene; docs/tutorial.md shows every tutorial scene verbatim in a json block, and every scene
-in a json block there is one of examples/tutorial/. Standard library only (PNG decoded here).
+in a json block there is one of examples/tutorial/; the web editor's picker module
+clients/web/gallery_examples.js is what tools/make_web_gallery.py writes from them. Standard
+library and python3-jsonschema only (PNG decoded here).
 
 Re-render an example after changing it, with the project's own tool:
     build/tools/halfway render examples/NAME.json -o examples/NAME.png
@@ -32,7 +34,9 @@ from jsonschema import Draft202012Validator
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 EXAMPLES = os.path.join(ROOT, "examples")
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
 from check_daemon import Daemon  # noqa: E402
+import make_web_gallery  # noqa: E402
 
 # The tolerance. A pixel "differs" when one of its channels (R, G, B, A; an RGB image has alpha
 # 255) is more than CHANNEL_TOLERANCE 8-bit levels from the committed image. An example fails
@@ -285,6 +289,13 @@ def main():
                             f"(halfway render examples/{name}.json -o examples/{name}.png)")
         else:
             complete[name] = (scene, png)
+    try:
+        with open(make_web_gallery.MODULE) as file:
+            if file.read() != make_web_gallery.module_text():
+                failures.append("clients/web/gallery_examples.js is not the gallery's scenes: "
+                                "run tools/make_web_gallery.py")
+    except OSError as error:
+        failures.append(f"clients/web/gallery_examples.js: {error.strerror}")
     validator = schema_validator()
     for name, (scene_path, _) in complete.items():
         with open(scene_path) as file:
@@ -294,7 +305,7 @@ def main():
                                 f"{error.message[:160]}")
     if len(complete) < 12:
         failures.append(f"only {len(complete)} complete examples, the gallery promises 12 or more")
-    check_docs(files, failures)
+    check_docs(complete, failures)
 
     daemon = Daemon(halfwayd)
     try:
