@@ -374,10 +374,12 @@ private:
         }
     }
 
-    // max_error beside "auto" slices or stacks, given to each "auto" count with the
-    // max_tessellation in force, which bounds what auto may choose (most_auto_may_choose).
+    // max_error beside "auto" slices or stacks (a teapot's subdivisions: the same count twice),
+    // given to each "auto" count with the max_tessellation in force, which bounds what auto may
+    // choose (most_auto_may_choose).
     void read_auto_tessellation(const json& object, tessellation_count& slices,
-                                tessellation_count& stacks) {
+                                tessellation_count& stacks,
+                                std::string_view counts = "slices or stacks") {
         automatic_tessellation automatic;
         automatic.max_tessellation = bounds_.max_tessellation;
         optional_field(object, "max_error", automatic.max_error, [&](const json& v) {
@@ -387,7 +389,7 @@ private:
         if (field(object, "max_error") != nullptr && !slices.is_automatic() &&
             !stacks.is_automatic()) {
             report_at("max_error", error_code::invalid_value,
-                      "max_error applies only when slices or stacks is \"auto\"");
+                      "max_error applies only when " + std::string(counts) + " is \"auto\"");
         }
         for (tessellation_count* each : {&slices, &stacks}) {
             if (each->is_automatic()) {
@@ -401,8 +403,10 @@ private:
         mesh shape = p;
         const auto t = tessellation(shape);
         if (!t || *t > bounds_.max_tessellation) {
+            const char* product =
+                std::is_same_v<Primitive, teapot> ? "32 x subdivisions^2" : "slices x stacks";
             report(error_code::too_large,
-                   "slices x stacks is " + (t ? std::to_string(*t) : std::string("past 2^64")) +
+                   product + (" is " + (t ? std::to_string(*t) : std::string("past 2^64"))) +
                        ", past " + limit_text("max_tessellation", bounds_.max_tessellation));
             return std::nullopt;
         }
@@ -859,7 +863,8 @@ scene_reader::read_object(const json& value,
 
 constexpr std::array primitive_kinds{std::string_view("sphere"), std::string_view("box"),
                                      std::string_view("plane"),  std::string_view("cylinder"),
-                                     std::string_view("cone"),   std::string_view("torus")};
+                                     std::string_view("cone"),   std::string_view("torus"),
+                                     std::string_view("teapot")};
 constexpr std::array explicit_mesh_keys{std::string_view("positions"), std::string_view("faces"),
                                         std::string_view("triangles"), std::string_view("normals"),
                                         std::string_view("normals_mode")};
@@ -878,10 +883,11 @@ std::optional<mesh> scene_reader::read_mesh(const json& value) {
     for (const auto& [key, parameters] : value.items()) {
         if (std::find(primitive_kinds.begin(), primitive_kinds.end(), key) ==
             primitive_kinds.end()) {
-            report_at(key, error_code::unknown_field,
-                      "unknown field \"" + key +
-                          "\": a mesh is one of sphere, box, plane, cylinder, cone, torus, or "
-                          "an explicit mesh with positions");
+            report_at(
+                key, error_code::unknown_field,
+                "unknown field \"" + key +
+                    "\": a mesh is one of sphere, box, plane, cylinder, cone, torus, teapot, or "
+                    "an explicit mesh with positions");
             clean = false;
         } else if (kind) {
             // Reported at the mesh: the parsed document keeps keys sorted, not in request
@@ -898,7 +904,8 @@ std::optional<mesh> scene_reader::read_mesh(const json& value) {
     }
     if (!kind) {
         report(error_code::missing_field,
-               "a mesh needs one of sphere, box, plane, cylinder, cone, torus, or positions");
+               "a mesh needs one of sphere, box, plane, cylinder, cone, torus, teapot, or "
+               "positions");
         return std::nullopt;
     }
     auto scope = at(*kind);
@@ -972,6 +979,14 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
         }
         return is_cone ? checked_tessellation(cone{r, h, slices, stacks, closed})
                        : checked_tessellation(cylinder{r, h, slices, stacks, closed});
+    }
+    if (kind == "teapot") {
+        teapot pot;
+        only_known_keys(value, {"size", "subdivisions", "max_error"});
+        optional_field(value, "size", pot.size, radius);
+        read_tessellation_count(value, "subdivisions", pot.subdivisions, teapot::min_subdivisions);
+        read_auto_tessellation(value, pot.subdivisions, pot.subdivisions, "subdivisions");
+        return clean_since(start) ? checked_tessellation(pot) : std::nullopt;
     }
     torus t;
     only_known_keys(value, {"major_radius", "minor_radius", "slices", "stacks", "max_error"});

@@ -88,7 +88,7 @@ SCHEMA_BLIND = [
     # reported at itself or at its primitive: both are too_large, both fine.
     ("too_large", r"/image(/width|/height)?"),
     ("too_large", r"/(lights|objects|materials)"),
-    ("too_large", r"/objects/\d+/mesh/(sphere|plane|cylinder|cone|torus)(/[a-z_]+(/\d+)?)?"),
+    ("too_large", r"/objects/\d+/mesh/(sphere|plane|cylinder|cone|torus|teapot)(/[a-z_]+(/\d+)?)?"),
     ("too_large", r"/objects/\d+/mesh/faces/\d+"),
     ("too_large", r"(/materials/[^/]+|/objects/\d+/material)/shininess"),
     ("invalid_value", r"/objects/\d+/transform"),            # composed steps overflow

@@ -128,3 +128,50 @@ TEST(TessellationCount, LimitsAreCheckedAgainstTheWorstCase) {
 
 } // namespace
 } // namespace halfway::protocol
+
+namespace halfway::protocol {
+namespace {
+
+// A teapot's subdivisions: fixed or "auto" with its budget, the canonical form keeping "auto",
+// and the worst case of "auto" (128, halved while 32 n^2 is past max_tessellation) that the
+// limits are checked against, so a scene of many "auto" teapots is refused up front.
+TEST(TessellationCount, TheTeapotsSubdivisions) {
+    const auto fixed = parse_valid(with_mesh(R"({"teapot": {"size": 3, "subdivisions": 5}})"));
+    const auto& five = first_shape<teapot>(fixed);
+    EXPECT_EQ(five.size, 3);
+    EXPECT_EQ(five.subdivisions.fixed(), 5u);
+    EXPECT_EQ(automatic_of(five), nullptr);
+    EXPECT_EQ(drawn_size(five)->vertices, 32u * 36);
+    EXPECT_EQ(drawn_size(five)->triangles, 64u * 25 - 40);
+    EXPECT_EQ(canonical_json(fixed)["objects"][0]["mesh"]["teapot"]["subdivisions"], 5);
+    EXPECT_EQ(first_shape<teapot>(parse_valid(with_mesh(R"({"teapot": {}})"))).subdivisions.fixed(),
+              8u);
+
+    limits bounds;
+    bounds.max_tessellation = 40000;
+    const auto automatic = parse_valid(
+        with_mesh(R"({"teapot": {"subdivisions": "auto", "max_error": 0.5}})"), bounds);
+    const auto& pot = first_shape<teapot>(automatic);
+    ASSERT_NE(automatic_of(pot), nullptr);
+    EXPECT_EQ(automatic_of(pot)->max_error, 0.5);
+    EXPECT_EQ(automatic_of(pot)->max_tessellation, 40000u);
+    // 128 -> 64 -> 32: 32 x 32^2 = 32768 fits 40000.
+    EXPECT_EQ(most_auto_may_choose(pot), 32u);
+    EXPECT_EQ(tessellation(pot), 32u * 32 * 32);
+    const auto canonical = canonical_json(automatic)["objects"][0]["mesh"]["teapot"];
+    EXPECT_EQ(canonical["subdivisions"], "auto");
+    EXPECT_EQ(canonical["max_error"], 0.5);
+    EXPECT_EQ(most_auto_may_choose(first_shape<teapot>(
+                  parse_valid(with_mesh(R"({"teapot": {"subdivisions": "auto"}})")))),
+              auto_subdivisions_bound);
+
+    // Fixed past max_tessellation: too_large at the teapot, saying which product.
+    const auto big = parse_scene(with_mesh(R"({"teapot": {"subdivisions": 36}})"), bounds);
+    ASSERT_FALSE(big.value);
+    EXPECT_EQ(big.faults.at(0).code, error_code::too_large);
+    EXPECT_NE(big.faults.at(0).detail.find("32 x subdivisions^2 is 41472"), std::string::npos)
+        << big.faults.at(0).detail;
+}
+
+} // namespace
+} // namespace halfway::protocol
