@@ -1,7 +1,9 @@
 #include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/teapot_patches.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/camera_matrices.hpp>
 #include <halfway/renderer/normal_matrix.hpp>
+#include <halfway/renderer/teapot.hpp>
 
 #include <algorithm>
 #include <array>
@@ -40,6 +42,9 @@ constexpr double fragment_torus_factor = 1.6;
 constexpr double max_straddling_cell_px = 1.0;
 // The chord's sagitta past which the limb's error jumps (the silhouette moves by that much).
 constexpr double max_sagitta_px = 0.25;
+// The teapot's grids the error is measured on (subdivisions per patch edge): 32 x 8^2 and
+// 32 x 16^2 cells, as many as the sphere's 64 x 32 and 128 x 64.
+constexpr std::uint32_t teapot_reference_subdivisions = 8;
 
 struct eye_light {
     glm::dvec4 position; // eye space
@@ -160,14 +165,21 @@ double bounding_radius(const protocol::mesh& shape) {
     if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
         return s->radius;
     }
+    if (const auto* s = std::get_if<protocol::teapot>(&shape)) {
+        return teapot::newell_bounding_radius() * s->size / teapot::newell_height;
+    }
     if (const auto* s = std::get_if<protocol::torus>(&shape)) {
         return s->major_radius + s->minor_radius;
     }
     return 0;
 }
 
-// The largest grid spacing, in radians of the parameter: what the error scales with.
+// The largest grid spacing, in radians of the parameter (a teapot's: in its patches' [0, 1]):
+// what the error scales with.
 double spacing(const protocol::mesh& shape, std::uint32_t slices, std::uint32_t stacks) {
+    if (std::holds_alternative<protocol::teapot>(shape)) {
+        return 1.0 / slices;
+    }
     const double around = 2 * pi / slices;
     const double along =
         std::holds_alternative<protocol::sphere>(shape) ? pi / stacks : 2 * pi / stacks;
@@ -221,6 +233,9 @@ struct grid_error {
     // The RMS over RGB of the smooth cells' points, each weighted by its cell's area on screen
     // (as an image's RMS weighs pixels): its ratio to `smooth` is the shape of the error.
     double smooth_rms = 0;
+    // The farthest a cell's centre lies from its corners' mean, in pixels at the object's
+    // depth, over every cell (a teapot's only: the sagitta the silhouette moves by).
+    double sagitta_px = 0;
 };
 
 grid_error sampled_error(const protocol::scene& scene, const protocol::object& object,
@@ -254,9 +269,19 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     const auto along = quarter_table(stacks, is_sphere ? pi : 2 * pi);
     const auto around = quarter_table(slices, 2 * pi);
     const auto* torus = std::get_if<protocol::torus>(&object.shape);
+    const auto* pot = std::get_if<protocol::teapot>(&object.shape);
     const double sphere_radius = is_sphere ? std::get<protocol::sphere>(object.shape).radius : 0.0;
+    // A teapot is sampled patch by patch, each patch a stacks x slices grid over its [0, 1]^2.
+    const std::size_t patch_count = pot != nullptr ? protocol::teapot_data::patch_count : 1;
+    std::size_t patch = 0;
     // Row and column in quarters of a grid step.
     const auto surface_at = [&](std::size_t qi, std::size_t qj) {
+        if (pot != nullptr) {
+            const auto p =
+                teapot::evaluate(patch, double(qj) / (4.0 * slices), double(qi) / (4.0 * stacks));
+            return surface_point{teapot::to_object_space(p.position, pot->size),
+                                 teapot::normal_to_object_space(p.normal)};
+        }
         const auto [sin_a, cos_a] = along[qi];
         const auto [sin_r, cos_r] = around[qj];
         if (torus == nullptr) {
@@ -294,12 +319,6 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
         }
     };
     std::vector<vertex> grid;
-    grid.reserve(std::size_t{stacks + 1} * (slices + 1));
-    for (std::uint32_t i = 0; i <= stacks; ++i) {
-        for (std::uint32_t j = 0; j <= slices; ++j) {
-            grid.push_back(eye_vertex(std::size_t{4} * i, std::size_t{4} * j));
-        }
-    }
     const auto at = [&](std::uint32_t i, std::uint32_t j) -> vertex& {
         return grid[std::size_t{i} * (slices + 1) + j];
     };
@@ -326,74 +345,96 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     double weighted_square_sum = 0;
     double weight_sum = 0;
     grid_error worst;
-    for (std::uint32_t i = 0; i < stacks; ++i) {
-        for (std::uint32_t j = 0; j < slices; ++j) {
-            vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
-            double area = -1; // once a sample is scored
-            for (const auto& [quarter_u, quarter_w] : samples) {
-                vertex exact =
-                    eye_vertex(std::size_t{4} * i + quarter_u, std::size_t{4} * j + quarter_w);
-                const glm::dvec3 to_eye =
-                    orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
-                if (glm::dot(exact.normal, to_eye) < min_facing) {
-                    continue;
+    // Pixels per eye-space unit at the object's depth (for the sagitta).
+    const double eye_scale = glm::length(glm::dmat3(model_view)[0]);
+    const double pixels_per_unit =
+        radius_px / std::max(bounding_radius(object.shape) * eye_scale, 1e-300);
+    for (patch = 0; patch < patch_count; ++patch) {
+        grid.clear();
+        grid.reserve(std::size_t{stacks + 1} * (slices + 1));
+        for (std::uint32_t i = 0; i <= stacks; ++i) {
+            for (std::uint32_t j = 0; j <= slices; ++j) {
+                grid.push_back(eye_vertex(std::size_t{4} * i, std::size_t{4} * j));
+            }
+        }
+        for (std::uint32_t i = 0; i < stacks; ++i) {
+            for (std::uint32_t j = 0; j < slices; ++j) {
+                vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
+                if (pot != nullptr) {
+                    const glm::dvec3 mean = (corners[0]->position + corners[1]->position +
+                                             corners[2]->position + corners[3]->position) /
+                                            4.0;
+                    const glm::dvec3 centre =
+                        eye_vertex(std::size_t{4} * i + 2, std::size_t{4} * j + 2).position;
+                    worst.sagitta_px =
+                        std::max(worst.sagitta_px, glm::length(centre - mean) * pixels_per_unit);
                 }
-                const glm::dvec4 clip = projection * glm::dvec4(exact.position, 1);
-                if (clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
-                    clip.z < 0 || clip.z > clip.w) {
-                    continue;
-                }
-                shade_vertex(exact);
-                for (vertex* c : corners) {
-                    shade_vertex(*c);
-                }
-                if (area < 0) {
-                    area = screen_area(corners);
-                }
-                const double u = quarter_u / 4.0;
-                const double w = quarter_w / 4.0;
-                const bool straddles =
-                    std::any_of(std::begin(corners), std::end(corners),
-                                [&](const vertex* c) { return c->regime != exact.regime; });
-                const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
-                glm::dvec3 drawn(0);
-                if (vertex_shading) {
-                    for (int k = 0; k < 4; ++k) {
-                        drawn += weights[k] * corners[k]->colour;
+                double area = -1; // once a sample is scored
+                for (const auto& [quarter_u, quarter_w] : samples) {
+                    vertex exact =
+                        eye_vertex(std::size_t{4} * i + quarter_u, std::size_t{4} * j + quarter_w);
+                    const glm::dvec3 to_eye =
+                        orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
+                    if (glm::dot(exact.normal, to_eye) < min_facing) {
+                        continue;
                     }
-                } else {
-                    glm::dvec3 p(0);
-                    glm::dvec3 n(0);
-                    for (int k = 0; k < 4; ++k) {
-                        p += weights[k] * corners[k]->position;
-                        n += weights[k] * corners[k]->normal;
+                    const glm::dvec4 clip = projection * glm::dvec4(exact.position, 1);
+                    if (clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
+                        clip.z < 0 || clip.z > clip.w) {
+                        continue;
                     }
-                    drawn = shade(scene, lights, object.surface, p, n);
-                }
-                if (straddles) {
-                    // The height of the step Gouraud smears: at each corner on the lit side,
-                    // what the terms that switch off across the cell contribute there.
-                    for (const vertex* c : corners) {
-                        const std::uint32_t switching = c->regime & ~exact.regime;
-                        std::uint32_t differing = 0;
-                        for (const vertex* other : corners) {
-                            differing |= c->regime & ~other->regime;
+                    shade_vertex(exact);
+                    for (vertex* c : corners) {
+                        shade_vertex(*c);
+                    }
+                    if (area < 0) {
+                        area = screen_area(corners);
+                    }
+                    const double u = quarter_u / 4.0;
+                    const double w = quarter_w / 4.0;
+                    const bool straddles =
+                        std::any_of(std::begin(corners), std::end(corners),
+                                    [&](const vertex* c) { return c->regime != exact.regime; });
+                    const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
+                    glm::dvec3 drawn(0);
+                    if (vertex_shading) {
+                        for (int k = 0; k < 4; ++k) {
+                            drawn += weights[k] * corners[k]->colour;
                         }
-                        const std::uint32_t off = switching | differing;
-                        if (off == 0) {
-                            continue;
+                    } else {
+                        glm::dvec3 p(0);
+                        glm::dvec3 n(0);
+                        for (int k = 0; k < 4; ++k) {
+                            p += weights[k] * corners[k]->position;
+                            n += weights[k] * corners[k]->normal;
                         }
-                        const glm::dvec3 step =
-                            glm::abs(c->colour - shade(scene, lights, object.surface, c->position,
-                                                       c->normal, off));
-                        worst.straddling = std::max({worst.straddling, step.r, step.g, step.b});
+                        drawn = shade(scene, lights, object.surface, p, n);
                     }
-                    continue;
+                    if (straddles) {
+                        // The height of the step Gouraud smears: at each corner on the lit side,
+                        // what the terms that switch off across the cell contribute there.
+                        for (const vertex* c : corners) {
+                            const std::uint32_t switching = c->regime & ~exact.regime;
+                            std::uint32_t differing = 0;
+                            for (const vertex* other : corners) {
+                                differing |= c->regime & ~other->regime;
+                            }
+                            const std::uint32_t off = switching | differing;
+                            if (off == 0) {
+                                continue;
+                            }
+                            const glm::dvec3 step =
+                                glm::abs(c->colour - shade(scene, lights, object.surface,
+                                                           c->position, c->normal, off));
+                            worst.straddling = std::max({worst.straddling, step.r, step.g, step.b});
+                        }
+                        continue;
+                    }
+                    const glm::dvec3 error = glm::abs(drawn - exact.colour);
+                    worst.smooth = std::max({worst.smooth, error.r, error.g, error.b});
+                    weighted_square_sum += area * glm::dot(error, error) / 3;
+                    weight_sum += area;
                 }
-                const glm::dvec3 error = glm::abs(drawn - exact.colour);
-                worst.smooth = std::max({worst.smooth, error.r, error.g, error.b});
-                weighted_square_sum += area * glm::dot(error, error) / 3;
-                weight_sum += area;
             }
         }
     }
@@ -447,6 +488,33 @@ error_model model_of(const protocol::scene& scene, const protocol::object& objec
                      bool with_rms = false) {
     error_model model;
     const double radius_px = std::max(radius_in_pixels(scene, object), 1e-300);
+    if (std::holds_alternative<protocol::teapot>(object.shape)) {
+        // No fit: measured on two grids in both shading modes, as Gouraud is on the sphere,
+        // the order from their ratio clamped to [1, 2]; the sagitta measured too (it falls as
+        // h^2). A discontinuity's smear leaves the metric's band once a cell is a pixel wide:
+        // the longest patch edge (the body's quarter circles, at most pi in Newell's units)
+        // over subdivisions.
+        constexpr std::uint32_t n = teapot_reference_subdivisions;
+        const auto coarse = sampled_error(scene, object, n, n);
+        const auto fine = sampled_error(scene, object, 2 * n, 2 * n);
+        model.reference_spacing = spacing(object.shape, 2 * n, 2 * n);
+        model.reference_error = safety_margin * fine.smooth;
+        model.order =
+            fine.smooth > 0 && coarse.smooth > 0
+                ? std::clamp(std::log2(coarse.smooth / fine.smooth), vertex_order, fragment_order)
+                : vertex_order;
+        model.sagitta_spacing =
+            model.reference_spacing * std::sqrt(max_sagitta_px / std::max(fine.sagitta_px, 1e-300));
+        if (scene.shading == protocol::shading_mode::vertex) {
+            const double longest_edge_px =
+                std::numbers::pi * radius_px / teapot::newell_bounding_radius();
+            model.discontinuity_error =
+                safety_margin * std::max(coarse.straddling, fine.straddling);
+            model.discontinuity_spacing = max_straddling_cell_px / longest_edge_px;
+        }
+        model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
+        return model;
+    }
     model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
     if (scene.shading == protocol::shading_mode::vertex) {
         // Measured on two grids, the order from their ratio: about 2 where a highlight's
@@ -529,6 +597,32 @@ tessellation_choice choose(const protocol::scene& scene, std::size_t index, cons
     return choice;
 }
 
+// The choice for a teapot with "auto" subdivisions: reported as subdivisions x subdivisions.
+tessellation_choice choose_teapot(const protocol::scene& scene, std::size_t index,
+                                  const protocol::teapot& shape,
+                                  const protocol::automatic_tessellation& budget,
+                                  const error_model& model) {
+    const auto& object = scene.objects[index];
+    double wanted =
+        model.reference_spacing *
+        std::pow(budget.max_error / std::max(model.reference_error, 1e-12), 1 / model.order);
+    wanted = std::min(wanted, model.sagitta_spacing);
+    if (model.discontinuity_error > budget.max_error) {
+        wanted = std::min(wanted, model.discontinuity_spacing);
+    }
+    const double ideal = std::ceil(1 / std::max(wanted, 1e-9));
+    const std::uint32_t subdivisions = std::clamp<std::uint32_t>(
+        std::uint32_t(std::min(ideal, 1e9)), protocol::teapot::min_subdivisions,
+        protocol::most_auto_may_choose(shape));
+    tessellation_choice choice;
+    choice.object = index;
+    choice.max_error = budget.max_error;
+    choice.slices = choice.stacks = subdivisions;
+    choice.predicted_max_error = model.predict(spacing(object.shape, subdivisions, subdivisions));
+    choice.meets_budget = choice.predicted_max_error <= budget.max_error * (1 + 1e-9);
+    return choice;
+}
+
 } // namespace
 
 namespace {
@@ -538,7 +632,8 @@ bool has_predictor(const protocol::scene& scene, const protocol::object& object)
         [&](const auto& shape) {
             using shape_type = std::decay_t<decltype(shape)>;
             if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                          std::is_same_v<shape_type, protocol::torus>) {
+                          std::is_same_v<shape_type, protocol::torus> ||
+                          std::is_same_v<shape_type, protocol::teapot>) {
                 return true;
             } else if constexpr (std::is_same_v<shape_type, protocol::box> ||
                                  std::is_same_v<shape_type, protocol::plane>) {
@@ -589,6 +684,24 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                         frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
                         frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
                     }
+                } else if constexpr (std::is_same_v<shape_type, protocol::teapot>) {
+                    const auto* budget = protocol::automatic_of(shape);
+                    if (budget == nullptr && !predict) {
+                        return;
+                    }
+                    const error_model model = model_of(scene, object, predict);
+                    std::uint32_t subdivisions = 0;
+                    if (budget != nullptr) {
+                        out.choices.push_back(choose_teapot(scene, index, shape, *budget, model));
+                        subdivisions = out.choices.back().slices;
+                    } else {
+                        subdivisions = *shape.subdivisions.fixed();
+                    }
+                    if (predict) {
+                        const double h = spacing(object.shape, subdivisions, subdivisions);
+                        frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
+                        frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
+                    }
                 }
                 // Otherwise a box or a plane shaded per fragment: flat faces are the true
                 // surface, their constant normal exact (0). Gouraud across a face has no
@@ -611,6 +724,8 @@ void apply_choices(protocol::scene& scene, const std::vector<tessellation_choice
                               std::is_same_v<shape_type, protocol::torus>) {
                     shape.slices = choice.slices;
                     shape.stacks = choice.stacks;
+                } else if constexpr (std::is_same_v<shape_type, protocol::teapot>) {
+                    shape.subdivisions = choice.slices;
                 }
             },
             scene.objects[choice.object].shape);
@@ -629,7 +744,8 @@ bool has_auto_tessellation(const protocol::scene& scene) {
             [](const auto& shape) {
                 using shape_type = std::decay_t<decltype(shape)>;
                 if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                              std::is_same_v<shape_type, protocol::torus>) {
+                              std::is_same_v<shape_type, protocol::torus> ||
+                              std::is_same_v<shape_type, protocol::teapot>) {
                     return protocol::automatic_of(shape) != nullptr;
                 } else {
                     return false;

@@ -15,6 +15,9 @@
 //   order from their ratio clamped to [1, 2]; cells straddling one of the equation's
 //   discontinuities measured apart, by the step Gouraud would smear over them;
 // - both: a 1.5 safety margin, and no chord more than 0.25 px inside the surface on screen.
+// - Newell's teapot ("subdivisions": "auto", reported as subdivisions x subdivisions): no fit;
+//   in both shading modes measured as Gouraud is on the sphere, on its patches cut into 8^2 and
+//   16^2 cells each (teapot.hpp), the sagitta measured on the finer grid too.
 
 #include <halfway/protocol/scene.hpp>
 
