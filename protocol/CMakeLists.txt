@@ -9,6 +9,7 @@ add_library(halfway_protocol
     src/mesh_cache.cpp
     src/mesh_size.cpp
     src/mesh_spans.cpp
+    src/nearest_name.cpp
     src/parse_scene.cpp
     src/sax_dom_builder.cpp
     src/sha256.cpp

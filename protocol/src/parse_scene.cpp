@@ -6,6 +6,7 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/mesh_cache.hpp>
 #include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/nearest_name.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/protocol/transform.hpp>
 
@@ -16,6 +17,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <span>
 #include <utility>
 
 namespace halfway::protocol {
@@ -121,13 +123,22 @@ private:
         report(error_code::wrong_type, "expected an array, got " + type_name(value));
         return false;
     }
+    // "; did you mean \"lights\"?" for an unknown key near enough to a known one
+    // (nearest_name.hpp says how near), else nothing.
+    static std::string did_you_mean(std::string_view unknown,
+                                    std::span<const std::string_view> known) {
+        const auto nearest = nearest_name(unknown, known);
+        return nearest ? "; did you mean \"" + std::string(*nearest) + "\"?" : std::string();
+    }
     // Reports every key of `object` that is not in `known`; true when there was none.
     template <typename Keys>
     bool only_known_keys(const json& object, const Keys& known) {
         bool clean = true;
         for (const auto& [key, value] : object.items()) {
             if (std::find(known.begin(), known.end(), key) == known.end()) {
-                report_at(key, error_code::unknown_field, "unknown field \"" + key + "\"");
+                report_at(key, error_code::unknown_field,
+                          "unknown field \"" + key + "\"" +
+                              did_you_mean(key, std::span(known.begin(), known.size())));
                 clean = false;
             }
         }
@@ -869,6 +880,16 @@ constexpr std::array explicit_mesh_keys{std::string_view("positions"), std::stri
                                         std::string_view("triangles"), std::string_view("normals"),
                                         std::string_view("normals_mode")};
 
+// What a mesh object's keys may be: a primitive's name or an explicit mesh's field.
+std::span<const std::string_view> mesh_keys() {
+    static const auto keys = [] {
+        std::vector<std::string_view> all(primitive_kinds.begin(), primitive_kinds.end());
+        all.insert(all.end(), explicit_mesh_keys.begin(), explicit_mesh_keys.end());
+        return all;
+    }();
+    return keys;
+}
+
 std::optional<mesh> scene_reader::read_mesh(const json& value) {
     if (!expect_object(value)) {
         return std::nullopt;
@@ -887,7 +908,8 @@ std::optional<mesh> scene_reader::read_mesh(const json& value) {
                 key, error_code::unknown_field,
                 "unknown field \"" + key +
                     "\": a mesh is one of sphere, box, plane, cylinder, cone, torus, teapot, or "
-                    "an explicit mesh with positions");
+                    "an explicit mesh with positions" +
+                    did_you_mean(key, mesh_keys()));
             clean = false;
         } else if (kind) {
             // Reported at the mesh: the parsed document keeps keys sorted, not in request
