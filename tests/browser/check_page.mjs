@@ -6,7 +6,7 @@
 // HALFWAY_CHROMIUM overrides /usr/bin/chromium.
 
 import { spawn } from "node:child_process";
-import { existsSync, mkdirSync } from "node:fs";
+import { existsSync, mkdirSync, readFileSync, readdirSync } from "node:fs";
 import { createRequire } from "node:module";
 import path from "node:path";
 import { fileURLToPath } from "node:url";
@@ -290,6 +290,19 @@ async function main() {
     await settled(second);
     check(JSON.stringify(await sceneOf(second)) === JSON.stringify(last), "the link restores the scene");
     check((await shownBytes(second)).equals(shownLast), "the link's page shows the same frame");
+
+    // 7. The examples picker offers the gallery's scenes (examples/*.json); picking one shows
+    // that scene and its render.
+    const galleryFiles = readdirSync(path.join(root, "examples")).filter((file) => file.endsWith(".json")).sort();
+    const options = await page.$$eval("#examples option", (all) => all.map((option) => option.textContent));
+    check(options.length === 1 + galleryFiles.length, "the picker offers the default scene and every gallery scene", options);
+    const primitives = JSON.parse(readFileSync(path.join(root, "examples", "13_primitives.json"), "utf8"));
+    n = await frames(page);
+    await page.selectOption("#examples", { label: "Every primitive" });
+    await settled(page, n);
+    check(JSON.stringify(await sceneOf(page)) === JSON.stringify(primitives), "picking a gallery example loads its scene");
+    const primitivesDirect = await renderDirect(base, JSON.stringify(primitives));
+    check(primitivesDirect.status === 200 && (await shownBytes(page)).equals(primitivesDirect.bytes), "and shows its render");
 
     // Narrow window: nothing wider than the window.
     await second.setViewportSize({ width: 420, height: 900 });
