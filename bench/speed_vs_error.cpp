@@ -4,6 +4,7 @@
 // draws the plot (docs/accuracy.md).
 //
 //   build/bench/bench_speed_vs_error [--quick] [--repeats N] [--scenes DIR] > sweep.csv
+//   build/bench/bench_speed_vs_error --teapot [--repeats N] > teapot.csv
 //
 // One CSV row per configuration: primitive, tessellation (slices x stacks), triangles,
 // shading, model, samples, shininess, size, the median render time (render plus read-back,
@@ -41,7 +42,7 @@ struct configuration {
     // near the highlight); "highlight": a white light and a material whose sum stays below 1
     // everywhere, so that the whole highlight shows in the error.
     std::string scene = "default";
-    std::string primitive = "sphere"; // sphere or torus
+    std::string primitive = "sphere"; // sphere, torus or teapot (slices = its subdivisions)
     std::uint32_t slices = 64;
     std::uint32_t stacks = 32;
     std::string shading = "vertex";
@@ -69,10 +70,16 @@ std::string scene_json(const configuration& c) {
         c.primitive == "sphere"
             ? "{\"sphere\": {\"radius\": 1, \"slices\": " + std::to_string(c.slices) +
                   ", \"stacks\": " + std::to_string(c.stacks) + "}}"
+        : c.primitive == "teapot"
+            ? "{\"teapot\": {\"size\": 1.2, \"subdivisions\": " + std::to_string(c.slices) + "}}"
             : "{\"torus\": {\"major_radius\": 0.8, \"minor_radius\": 0.3, \"slices\": " +
                   std::to_string(c.slices) + ", \"stacks\": " + std::to_string(c.stacks) + "}}";
+    // The torus tilted to show its hole, the teapot turned to show spout, handle and lid.
     const std::string transform =
-        c.primitive == "sphere" ? "[]" : R"([{"rotate": {"angle": 60, "axis": [1, 0, 0]}}])";
+        c.primitive == "sphere" ? "[]"
+        : c.primitive == "teapot"
+            ? R"([{"rotate": {"angle": 25, "axis": [1, 0, 0]}}, {"rotate": {"angle": -30, "axis": [0, 1, 0]}}])"
+            : R"([{"rotate": {"angle": 60, "axis": [1, 0, 0]}}])";
     std::snprintf(text, sizeof text, R"({
   "image": {"width": %u, "height": %u, "background": [0, 0, 0, 1], "samples": %u},
   "camera": {"eye": [0, 0, 3], "at": [0, 0, 0], "up": [0, 1, 0],
@@ -90,6 +97,24 @@ std::string scene_json(const configuration& c) {
 double median(std::vector<double> values) {
     std::sort(values.begin(), values.end());
     return values[values.size() / 2];
+}
+
+// --teapot: Newell's teapot at 2 ... 64 subdivisions, both shading modes, on the highlight
+// scene at 512^2.
+std::vector<configuration> teapot_sweep() {
+    std::vector<configuration> all;
+    for (const char* shading : {"vertex", "fragment"}) {
+        for (const std::uint32_t subdivisions : {2u, 4u, 8u, 16u, 32u, 64u}) {
+            configuration c;
+            c.primitive = "teapot";
+            c.slices = c.stacks = subdivisions;
+            c.shading = shading;
+            c.scene = "highlight";
+            c.shininess = 50;
+            all.push_back(c);
+        }
+    }
+    return all;
 }
 
 std::vector<configuration> sweep(bool quick) {
@@ -330,6 +355,7 @@ int validate_auto(renderer::scene_renderer& scene_renderer, int count, int repea
 
 int main(int argc, char** argv) {
     bool quick = false;
+    bool teapot = false;
     int repeats = 5;
     std::string scenes_dir;
     int validate = 0;
@@ -337,6 +363,8 @@ int main(int argc, char** argv) {
         const std::string arg = argv[i];
         if (arg == "--quick") {
             quick = true;
+        } else if (arg == "--teapot") {
+            teapot = true;
         } else if (arg == "--repeats" && i + 1 < argc) {
             repeats = std::max(1, std::atoi(argv[++i]));
         } else if (arg == "--scenes" && i + 1 < argc) {
@@ -345,7 +373,8 @@ int main(int argc, char** argv) {
             validate = std::max(1, std::atoi(argv[++i]));
         } else {
             std::fprintf(stderr,
-                         "usage: %s [--quick] [--repeats N] [--scenes DIR] [--validate-auto N]\n",
+                         "usage: %s [--quick | --teapot] [--repeats N] [--scenes DIR] "
+                         "[--validate-auto N]\n",
                          argv[0]);
             return 2;
         }
@@ -363,7 +392,7 @@ int main(int argc, char** argv) {
     std::map<std::tuple<std::string, std::string, double, std::uint32_t>, test::raycast_image>
         truths;
     int id = 0;
-    for (const auto& c : sweep(quick)) {
+    for (const auto& c : teapot ? teapot_sweep() : sweep(quick)) {
         const std::string text = scene_json(c);
         auto parsed = protocol::parse_scene(text);
         if (!parsed.value) {

@@ -560,6 +560,123 @@ TEST_F(Accuracy, PredictedShadingErrorBoundsTheMeasuredError) {
     }
 }
 
+// Newell's teapot against its own patches: the ray-cast truth intersects the Bezier patches
+// exactly (tests/support/reference_raycast.cpp), the render draws subdivisions^2 cells of each.
+// Both shading modes, fixed subdivisions and "auto": the error falls as the cells shrink, the
+// finest fixed one is within about a level per fragment, "auto" meets its budget (Gouraud's
+// predictor caps at 128, the conservative side), and the prediction (Halfway-Error) bounds the
+// measurement at every fixed count. HALFWAY_ACCURACY_VERBOSE=1
+// prints the table of docs/accuracy.md ("Newell's teapot").
+TEST_F(Accuracy, TeapotAgainstItsPatches) {
+    const std::string head =
+        R"({"image": {"width": 240, "height": 180}, "camera": {"eye": [1.1, 1.3, 2.4], "at": [0, -0.05, 0], "fovy": 40},
+        "lights": [{"position": [1, 2, 3, 1], "specular": [1, 1, 1]}],
+        "materials": {"m": {"diffuse": [0.5, 0.4, 0.3], "specular": [0.45, 0.45, 0.45], "shininess": 20}},
+        "shading": ")";
+    // The truth depends on neither the subdivisions nor the shading mode: cast once.
+    auto truth_scene =
+        parse(head + R"(fragment", "objects": [{"mesh": {"teapot": {}}, "material": "m"}]})");
+    truth_scene.image.background.a = 0;
+    const auto cast = test::reference_raycast(truth_scene, true);
+    ASSERT_TRUE(std::holds_alternative<test::raycast_image>(cast)) << std::get<std::string>(cast);
+    const auto& truth = std::get<test::raycast_image>(cast);
+    for (const char* shading : {"vertex", "fragment"}) {
+        double previous = 1e9;
+        for (const char* subdivisions : {"4", "8", "16", "32", "\"auto\""}) {
+            SCOPED_TRACE(std::string(shading) + " " + subdivisions);
+            auto scene =
+                parse(head + shading + R"(", "objects": [{"mesh": {"teapot": {"subdivisions": )" +
+                      subdivisions + R"(}}, "material": "m"}]})");
+            const auto predicted = renderer::predict_shading_error(scene);
+            ASSERT_TRUE(predicted.has_value());
+            const auto choices = renderer::resolve_auto_tessellation(scene);
+            scene.image.background.a = 0;
+            const auto rendered =
+                shared_renderer().render(scene, {.float_samples = true, .clamp_colour = true});
+            ASSERT_TRUE(rendered.picture) << rendered.error;
+            const auto stats = test::measure_error(truth, rendered.picture->samples_float);
+            if (std::getenv("HALFWAY_ACCURACY_VERBOSE") != nullptr) {
+                std::printf("  teapot %s %s%s: predicted %s; measured %s\n", shading, subdivisions,
+                            choices.empty() ? "" : (" -> " + renderer::describe(choices)).c_str(),
+                            renderer::describe(predicted).c_str(), stats.summary().c_str());
+            }
+            EXPECT_EQ(stats.non_finite_samples, 0u);
+            EXPECT_GT(stats.shaded_pixels, 6000u);
+            EXPECT_LE(stats.coverage_mismatches, 20u) << stats.summary();
+            if (!choices.empty()) {
+                // Gouraud's predictor is the conservative one (docs/accuracy.md): it caps.
+                EXPECT_TRUE(choices[0].meets_budget || std::string(shading) == "vertex")
+                    << renderer::describe(choices);
+                EXPECT_LE(stats.p999_levels, 1.0)
+                    << renderer::describe(choices) << ": " << stats.summary();
+                continue;
+            }
+            EXPECT_LT(stats.p999_levels, previous) << stats.summary();
+            previous = stats.p999_levels;
+            EXPECT_LE(stats.p999_levels, predicted->max_levels) << stats.summary();
+            EXPECT_LE(stats.rmse_levels, predicted->rms_levels) << stats.summary();
+            if (std::string(shading) == "fragment" && std::string(subdivisions) == "32") {
+                // Measured p99.9 1.09, max 1.73 (one spot on the lid).
+                EXPECT_LE(stats.p999_levels, 1.5) << stats.summary();
+                EXPECT_LE(stats.max_abs_levels, 2.5) << stats.summary();
+            }
+        }
+    }
+}
+
+// The teapot's degenerate corners, where one edge of a patch is a single point and dS/du
+// vanishes: the knob's top seen straight from above and the base's centre straight from below,
+// zoomed in (orthographic, 0.08 wide, 48 x 48) and lit at an angle so that a wrong normal there
+// shows. Both shading modes against the exact patches: no NaN, within a level on every pixel
+// shading decides (the apex copies of the vertex carry the limit normal), and the centre pixel, the
+// corner itself, within a level too.
+TEST_F(Accuracy, TeapotDegenerateCornersShadeAsTheirLimitNormal) {
+    // The corners in object space (size 1): x = -0.217 / 3.15, y = +-0.5, z = 0.
+    const std::string x = "-0.0688888888888889";
+    for (const bool top : {true, false}) {
+        for (const char* shading : {"vertex", "fragment"}) {
+            SCOPED_TRACE(std::string(top ? "knob " : "base ") + shading);
+            const std::string eye_y = top ? "3" : "-3";
+            const std::string at_y = top ? "0.5" : "-0.5";
+            const std::string text =
+                R"({"image": {"width": 48, "height": 48}, "shading": ")" + std::string(shading) +
+                R"(", "camera": {"eye": [)" + x + ", " + eye_y + R"(, 0], "at": [)" + x + ", " +
+                at_y +
+                R"(, 0], "up": [0, 0, -1], "projection": "orthographic", "left": -0.04, "right": 0.04, "bottom": -0.04, "top": 0.04},
+                "lights": [{"position": [0.6, )" +
+                (top ? std::string("1") : std::string("-1")) +
+                R"(, 0.3, 0], "specular": [1, 1, 1]}],
+                "objects": [{"mesh": {"teapot": {"subdivisions": 32}},
+                             "material": {"diffuse": [0.6, 0.5, 0.4], "specular": [0.4, 0.4, 0.4], "shininess": 10}}]})";
+            auto scene = parse(text);
+            EXPECT_EQ(non_finite_samples(scene), 0u);
+            scene.image.background.a = 0;
+            auto rendered =
+                shared_renderer().render(scene, {.float_samples = true, .clamp_colour = true});
+            ASSERT_TRUE(rendered.picture) << rendered.error;
+            const auto cast = test::reference_raycast(scene, true);
+            ASSERT_TRUE(std::holds_alternative<test::raycast_image>(cast));
+            const auto& truth = std::get<test::raycast_image>(cast);
+            const auto stats = test::measure_error(truth, rendered.picture->samples_float);
+            if (std::getenv("HALFWAY_ACCURACY_VERBOSE") != nullptr) {
+                std::printf("  %s %s: %s\n", top ? "knob top" : "base centre", shading,
+                            stats.summary().c_str());
+            }
+            EXPECT_GT(stats.shaded_pixels, 2000u) << stats.summary();
+            EXPECT_LE(stats.max_abs_levels, 1.0) << stats.summary();
+            EXPECT_EQ(stats.coverage_mismatches, 0u) << stats.summary();
+            // The pixel whose centre is half a pixel from the corner itself.
+            const std::size_t at = truth.index(24, 24);
+            ASSERT_TRUE(truth.covered[at]);
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_NEAR(rendered.picture->samples_float[4 * at + std::size_t(c)],
+                            truth.colour[at][c], 1.0 / 255)
+                    << "channel " << c;
+            }
+        }
+    }
+}
+
 // No predictor for an explicit mesh; a box shaded per fragment is exact.
 TEST(PredictedShadingError, UnknownForAnExplicitMeshAndZeroForAFragmentShadedBox) {
     const auto mesh = test::parse_valid_scene(

@@ -31,12 +31,13 @@ error_stats measure_error(const raycast_image& truth, std::span<const float> ren
     for (const float sample : render_rgba) {
         stats.non_finite_samples += std::isfinite(sample) ? 0 : 1;
     }
-    // The object a pixel's ray meets (-1: none), edges clamped.
+    // The object and part a pixel's ray meets (-1: none), edges clamped.
     const auto truth_object = [&](long x, long y) {
         x = std::clamp(x, 0L, long(truth.width) - 1);
         y = std::clamp(y, 0L, long(truth.height) - 1);
         const std::size_t at = truth.index(std::uint32_t(x), std::uint32_t(y));
-        return truth.covered[at] != 0 ? truth.object[at] : -1;
+        const int part = truth.part.empty() ? 0 : truth.part[at];
+        return truth.covered[at] != 0 ? 4 * truth.object[at] + part : -1;
     };
     double squared = 0;
     std::vector<double> worst_per_pixel;

@@ -5,7 +5,8 @@
 // This is what per-pixel shading of the true surface gives: no tessellation, no interpolation,
 // no float. Like reference_lighting it shares nothing with renderer/.
 //
-// Supported: sphere, plane, box and torus objects (the analytic primitives) under any
+// Supported: sphere, plane, box and torus objects (the analytic primitives) and Newell's teapot
+// (its Bezier patches intersected exactly: subdivided boxes, then Newton's method) under any
 // invertible affine transform, perspective and orthographic cameras, every light kind, both
 // lighting models. Opaque materials only (the first hit is the pixel). A scene with another
 // primitive, an explicit mesh or a singular transform is refused: its exact surface is not
@@ -30,6 +31,12 @@ struct raycast_image {
     std::vector<glm::dvec4> colour;
     std::vector<std::uint8_t> covered;
     std::vector<int> object;
+    // Which separately modelled surface of the object the hit is on: a teapot's body (with rim
+    // and bottom) 0, handle 1, spout 2, lid 3; 0 for every other primitive. Where handle and
+    // spout pierce the body, or the lid's rim meets the gap to the body's, the surfaces cross
+    // or end at similar depths: like an edge between two objects, no shading decides those
+    // pixels. May be empty (all 0).
+    std::vector<int> part;
     // The hit's eye-space depth (0 where nothing is hit) and reference_regime there: where
     // neighbours' depths jump (a surface in front of another part of itself) or their regimes
     // differ (the equation's own discontinuities), shading accuracy does not decide a pixel.

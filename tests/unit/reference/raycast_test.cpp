@@ -191,3 +191,44 @@ TEST(ImageError, KnownErrorsAreMeasuredExactly) {
 
 } // namespace
 } // namespace halfway::test
+
+namespace halfway::test {
+namespace {
+
+// Newell's teapot (size 1: Newell's frame scaled by 1 / 3.15 about (0.217, 0, 1.575), z up
+// becoming y), where its surface is known in closed form: the knob's top (the collapsed patch
+// corner, y = 0.5), the base's centre (the other one, y = -0.5) and the front of the body's
+// widest circle (Newell's radius 2 at height 0.9), each straight on along the axis of a
+// one-pixel orthographic camera 5 away.
+TEST(RayCast, TheTeapotWhereItsSurfaceIsKnown) {
+    const double axis_x = -0.217 / 3.15;
+    const double widest_y = (0.9 - 1.575) / 3.15;
+    struct view {
+        glm::dvec3 eye, at, up;
+        double depth;
+        int part;
+    };
+    const view views[] = {
+        {{axis_x, 5.5, 0}, {axis_x, 0, 0}, {0, 0, -1}, 5.0, 3},
+        {{axis_x, -5.5, 0}, {axis_x, 0, 0}, {0, 0, -1}, 5.0, 0},
+        {{axis_x, widest_y, 5}, {axis_x, widest_y, 0}, {0, 1, 0}, 5 - 2 / 3.15, 0},
+    };
+    for (const auto& v : views) {
+        char text[512];
+        std::snprintf(
+            text, sizeof text,
+            R"({"image": {"width": 1, "height": 1}, "camera": {"eye": [%.17g, %.17g, %.17g],
+            "at": [%.17g, %.17g, %.17g], "up": [%g, %g, %g], "projection": "orthographic",
+            "left": -0.01, "right": 0.01, "bottom": -0.01, "top": 0.01},
+            "objects": [{"mesh": {"teapot": {}}}]})",
+            v.eye.x, v.eye.y, v.eye.z, v.at.x, v.at.y, v.at.z, v.up.x, v.up.y, v.up.z);
+        const auto image = cast(parse(text));
+        SCOPED_TRACE(text);
+        ASSERT_TRUE(image.covered[0]);
+        EXPECT_NEAR(image.depth[0], v.depth, 1e-12);
+        EXPECT_EQ(image.part[0], v.part);
+    }
+}
+
+} // namespace
+} // namespace halfway::test
