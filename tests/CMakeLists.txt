@@ -35,6 +35,12 @@ add_test(NAME scene_schema_agreement
                  $<TARGET_FILE:halfway>)
 set_tests_properties(scene_schema_agreement PROPERTIES LABELS unit TIMEOUT 300)
 
+# `halfway import` (docs/import.md): model files of every format it reads, written by the test,
+# imported and checked against what the files say, rendered, and hostile files refused.
+add_test(NAME import COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_import.py
+                             $<TARGET_FILE:halfway>)
+set_tests_properties(import PROPERTIES LABELS integration TIMEOUT 180)
+
 # The wire contract is docs/protocol.md: no tracked file refers to its old home outside the
 # repository, and every "docs/protocol.md section N" citation names a section it has.
 add_test(NAME docs_citations

@@ -1,4 +1,4 @@
-# The offline command-line tool: `halfway validate` and `halfway render`.
+# The offline command-line tool: `halfway validate`, `halfway render` and `halfway import`.
 add_executable(halfway halfway_main.cpp)
 target_link_libraries(halfway PRIVATE halfway::protocol halfway::renderer)
 halfway_target_defaults(halfway)
@@ -7,3 +7,13 @@ halfway_target_defaults(halfway)
 add_executable(halfway-egl-probe egl_probe.cpp)
 target_link_libraries(halfway-egl-probe PRIVATE halfway::renderer nlohmann_json::nlohmann_json)
 halfway_target_defaults(halfway-egl-probe)
+
+# `halfway import`: model files through Assimp into scenes (docs/import.md). Its own library so
+# that Assimp is on the link line of the targets that import and of no other.
+find_package(assimp 5 REQUIRED)
+add_library(halfway_import STATIC import/model_import.cpp import/isolated_import.cpp)
+target_include_directories(halfway_import PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/import)
+target_link_libraries(halfway_import PUBLIC nlohmann_json::nlohmann_json PRIVATE assimp::assimp
+                                                                                glm::glm)
+halfway_target_defaults(halfway_import)
+target_link_libraries(halfway PRIVATE halfway_import)

@@ -6,9 +6,12 @@
 //     stderr.
 //   halfway render [options] [FILE | - | --default] -o OUT
 //     renders one scene offline through the same EGL + GL pipeline as the daemon.
+//   halfway import [options] MODEL [-o scene.json]
+//     reads a model file (OBJ, PLY, STL, OFF, glTF, GLB) in a resource-limited child process
+//     and writes it as a scene (docs/import.md).
 //
-// Exit status: 0 success, 1 invalid scene, 2 usage or I/O error, 3 no GL context could be
-// created, 4 the render or the encoding failed.
+// Exit status: 0 success, 1 invalid scene (or a model that cannot be imported), 2 usage or I/O
+// error, 3 no GL context could be created, 4 the render or the encoding failed.
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
@@ -16,6 +19,9 @@
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
+#include <isolated_import.hpp>
+
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -40,6 +46,7 @@ constexpr int exit_render_failed = 4;
 void print_usage(std::ostream& out) {
     out << "usage: halfway validate [options] [FILE | - | --default]...\n"
            "       halfway render [options] [FILE | - | --default] -o OUT\n"
+           "       halfway import [options] MODEL [-o scene.json]\n"
            "\n"
            "validate checks scenes against the halfway scene format (docs/scene.md).\n"
            "  FILE          a scene file; '-' reads standard input (the default)\n"
@@ -58,7 +65,16 @@ void print_usage(std::ostream& out) {
            "                /dev/dri/renderD128; the environment variable HALFWAY_EGL_DEVICE\n"
            "                sets the same\n"
            "\n"
-           "Both take --LIMIT=N to override a limit, e.g. --max-width=1024.\n"
+           "import reads a model file (obj + mtl, ply, stl, off, gltf, glb) and writes a scene\n"
+           "(docs/import.md); the scene is checked against the limits before it is written.\n"
+           "  -o FILE       the scene file; '-' (the default) writes to standard output\n"
+           "  --frame       add a camera and a light that frame the model\n"
+           "  --scale-to-unit  centre the model on the origin, its largest extent 1\n"
+           "  --max-memory-mb N  address space of the importer process (4096; 0: none)\n"
+           "  --max-cpu-seconds N  CPU time of the importer process (60); it is also\n"
+           "                stopped after 4 times this + 10 s of wall-clock time\n"
+           "\n"
+           "All three take --LIMIT=N to override a limit, e.g. --max-width=1024.\n"
            "Limits (defaults in parentheses):\n";
     const protocol::limits defaults;
     const json values = protocol::to_json(defaults);
@@ -288,6 +304,109 @@ int render(const std::vector<std::string>& args) {
     return 0;
 }
 
+// "--name=N" or "--name N" as a whole number >= minimum; nullopt (and the message) otherwise.
+std::optional<std::uint64_t> count_option(const std::vector<std::string>& args, std::size_t& i,
+                                          const std::string& name, std::uint64_t minimum) {
+    std::string text;
+    if (args[i] == name && i + 1 < args.size()) {
+        text = args[++i];
+    } else {
+        text = args[i].substr(name.size() + 1);
+    }
+    std::uint64_t value = 0;
+    const auto parsed = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (parsed.ec != std::errc() || parsed.ptr != text.data() + text.size() || value < minimum) {
+        std::cerr << "halfway import: " << name << " needs a whole number >= " << minimum
+                  << ", got '" << text << "'\n";
+        return std::nullopt;
+    }
+    return value;
+}
+
+int import_model(const std::vector<std::string>& args) {
+    protocol::limits bounds;
+    halfway::importer::import_options options;
+    halfway::importer::isolation_bounds isolation;
+    std::string output = "-";
+    std::vector<std::string> models;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        const std::string& arg = args[i];
+        auto is_option = [&](const std::string& name) {
+            return arg == name || arg.rfind(name + "=", 0) == 0;
+        };
+        if (arg == "--help" || arg == "-h") {
+            print_usage(std::cout);
+            return 0;
+        } else if (arg == "-o" && i + 1 < args.size()) {
+            output = args[++i];
+        } else if (arg == "--frame") {
+            options.frame = true;
+        } else if (arg == "--scale-to-unit") {
+            options.scale_to_unit = true;
+        } else if (is_option("--max-memory-mb")) {
+            const auto value = count_option(args, i, "--max-memory-mb", 0);
+            if (!value) {
+                return exit_usage;
+            }
+            isolation.max_memory_mib = *value;
+        } else if (is_option("--max-cpu-seconds")) {
+            const auto value = count_option(args, i, "--max-cpu-seconds", 1);
+            if (!value) {
+                return exit_usage;
+            }
+            isolation.max_cpu_seconds = *value;
+        } else if (arg == "-" || arg.rfind("-", 0) != 0) {
+            models.push_back(arg);
+        } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
+            std::cerr << "halfway import: " << error << "\n";
+            print_usage(std::cerr);
+            return exit_usage;
+        }
+    }
+    if (models.size() != 1 || models[0] == "-") {
+        std::cerr << "halfway import: give exactly one model file (its extension names the "
+                     "format)\n";
+        return exit_usage;
+    }
+    const std::string& model = models[0];
+    if (!std::ifstream(model, std::ios::binary)) {
+        std::cerr << "halfway import: cannot read " << model << "\n";
+        return exit_usage;
+    }
+    options.max_face_vertices = bounds.max_face_vertices;
+    options.max_objects = bounds.max_objects;
+    const auto imported = halfway::importer::import_isolated(model, options, isolation);
+    if (!imported.ok) {
+        std::cerr << "halfway import: " << model << ": " << imported.error << "\n";
+        return exit_invalid;
+    }
+    // The scene is the project's own parser's to judge, under the limits it will be used with.
+    const auto parsed = protocol::parse_scene(imported.scene_text, bounds);
+    if (!parsed.value) {
+        std::cerr << "halfway import: " << model
+                  << ": the scene it makes is not valid under these limits (--LIMIT=N raises "
+                     "one):\n"
+                  << protocol::problem_document(parsed.faults)
+                         .dump(2, ' ', false, json::error_handler_t::replace)
+                  << "\n";
+        return exit_invalid;
+    }
+    if (output == "-") {
+        std::cout << imported.scene_text << "\n";
+    } else {
+        std::ofstream file(output, std::ios::binary | std::ios::trunc);
+        file << imported.scene_text << "\n";
+        if (!file.flush()) {
+            std::cerr << "halfway import: cannot write " << output << "\n";
+            return exit_usage;
+        }
+    }
+    std::cerr << "halfway import: " << model << ": " << imported.summary.objects << " objects, "
+              << imported.summary.triangles << " triangles, " << imported.summary.materials
+              << " materials\n";
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -312,6 +431,14 @@ int main(int argc, char** argv) {
         } catch (const std::exception& error) {
             std::cerr << "halfway render: " << error.what() << "\n";
             return exit_render_failed;
+        }
+    }
+    if (command == "import") {
+        try {
+            return import_model(args);
+        } catch (const std::exception& error) {
+            std::cerr << "halfway import: " << error.what() << "\n";
+            return exit_invalid;
         }
     }
     std::cerr << "halfway: unknown command '" << command << "'\n";

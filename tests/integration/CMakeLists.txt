@@ -75,7 +75,7 @@ set_tests_properties(redis_jobs PROPERTIES LABELS integration TIMEOUT 300 RUN_SE
 # (unprivileged, the image's environment, its HEALTHCHECK), and halfwayd --probe.
 add_test(NAME container
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_container.py
-                 $<TARGET_FILE:halfwayd>)
+                 $<TARGET_FILE:halfwayd> $<TARGET_FILE:halfway>)
 set_tests_properties(container PROPERTIES LABELS integration TIMEOUT 300)
 
 # Three replicas behind nginx running docker/nginx.conf, on loopback: synchronous renders while

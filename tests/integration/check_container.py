@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """What docker/ would do, checked on the host (no Docker engine runs where the tests run).
 
-usage: check_container.py HALFWAYD
+usage: check_container.py HALFWAYD [HALFWAY]
 
 - docker/compose.yaml parses (python3-yaml) and names what it must: three replicas built from
   docker/Dockerfile's runtime stage with the image's environment, a unique HALFWAY_INSTANCE and
@@ -17,7 +17,8 @@ usage: check_container.py HALFWAYD
 - docker/packages-runtime.txt covers every library halfwayd links (ldd) and every one it loads
   at run time (the EGL vendor and DRI driver it dlopens, read from /proc/PID/maps after a
   render): each file's package (dpkg -S) is in the list or a dependency of one; and every
-  package in the list owns a library halfwayd needs directly or loads.
+  package in the list owns a library halfwayd needs directly or loads, or one the image's
+  `halfway` tool (HALFWAY, when given) links: libassimp5 is the tool's alone (`halfway import`).
 - The daemon as the image runs it: an unprivileged user, only the image's environment, from
   /; it listens on 0.0.0.0, renders, the HEALTHCHECK command exactly as the Dockerfile writes it
   exits 0, and SIGTERM (the STOPSIGNAL) ends it with status 0.
@@ -363,7 +364,7 @@ def loaded_libraries(pid):
                        if ".so" in line and line.split()[-1].startswith("/")})
 
 
-def check_packages(binary, mapped):
+def check_packages(binary, mapped, tool=None):
     runtime = package_list("packages-runtime.txt")
     graph = installed_packages()
     missing = [p for p in runtime if p not in graph]
@@ -379,6 +380,13 @@ def check_packages(binary, mapped):
           uncovered)
     needed = needed_names(binary)
     direct = {owners[p] for p in linked if os.path.basename(p) in needed}
+    if tool:  # the image ships the tool too: what it links must be there, and explains a package
+        tool_linked = linked_libraries(tool)
+        tool_owners = owning_packages(tool_linked)
+        check(all(o is not None and o in covered for o in tool_owners.values()),
+              "packages-runtime.txt covers every library the halfway tool links", tool_owners)
+        tool_needed = needed_names(tool)
+        direct |= {tool_owners[p] for p in tool_linked if os.path.basename(p) in tool_needed}
     loaded = {owners[p] for p in mapped}
     unexplained = [p for p in runtime if p not in direct and p not in loaded]
     check(not unexplained, "packages-runtime.txt: each package owns a library halfwayd needs "
@@ -584,7 +592,8 @@ def main():
             nginx_alone.stop()
         mapped = timed("image run", check_image_run, binary, stages,
                        os.path.join(scratch, "image"))
-        timed("packages", check_packages, binary, mapped)
+        timed("packages", check_packages, binary, mapped,
+              sys.argv[2] if len(sys.argv) > 2 else None)
     print(f"container: {check_daemon.passed} passed, {check_daemon.failed} failed ({time.monotonic() - started:.1f} s)")
     return 1 if check_daemon.failed else 0
 
