@@ -475,7 +475,8 @@ TEST_F(SceneRenderer, ExrKeepsUnclampedFloatColour) {
 // scene. The EXR is decoded by OpenImageIO and the PNG by the test's own decoder, so neither
 // side is the renderer's read-back. Where the EXR shows no coverage (its alpha is the
 // background's), the PNG holds the background's colour, round(c * 255), and its alpha; where
-// coverage is partial, the PNG's colour is the EXR's premultiplied colour over its alpha,
+// coverage is partial, the PNG's colour (and the TIFF's: the same samples) is the EXR's
+// premultiplied colour over its alpha,
 // within half a level (8-bit rounding) plus 0.3 of a level (the EXR's half floats: 2^-11
 // relative each for colour and alpha); and the EXR itself is premultiplied: the background's
 // colour times its alpha where nothing covers a pixel, the disc's colour where it is covered.
@@ -488,12 +489,22 @@ TEST_F(SceneRenderer, StraightAlphaOutputsCarryTheBackgroundColourExrStaysPremul
             "objects": [{"mesh": {"sphere": {"radius": 0.6, "slices": 64, "stacks": 32}},
                          "material": {"ambient": [0, 0, 0], "diffuse": [0, 0, 0],
                                       "specular": [0, 0, 0], "emission": [1, 0.5, 0.1]}}]})");
+        const auto picture = render(scene);
         const auto png_file =
-            renderer::encode(render(scene), renderer::image_format::png, scene.output.compression);
+            renderer::encode(picture, renderer::image_format::png, scene.output.compression);
         ASSERT_TRUE(png_file.error.empty()) << png_file.error;
         const auto png = halfway::test_support::decode_png(png_file.bytes);
         ASSERT_TRUE(png.error.empty()) << png.error;
         ASSERT_EQ(png.channels, 4u);
+        // TIFF is straight alpha too (marked unassociated): the same samples as the PNG.
+        const auto tiff_file =
+            renderer::encode(picture, renderer::image_format::tiff, scene.output.compression);
+        ASSERT_TRUE(tiff_file.error.empty()) << tiff_file.error;
+        const auto tiff = decode(tiff_file.bytes, "in.tif");
+        ASSERT_EQ(tiff.pixels.size(), png.samples.size());
+        for (std::size_t i = 0; i < png.samples.size(); ++i) {
+            ASSERT_EQ(std::lround(tiff.pixels[i] * 255), png.samples[i]) << i;
+        }
         const auto exr_file = renderer::encode(render(scene, true), renderer::image_format::exr,
                                                scene.output.compression);
         ASSERT_TRUE(exr_file.error.empty()) << exr_file.error;
