@@ -19,7 +19,8 @@ halfway_target_defaults(bench_pipeline)
 # GL or OpenImageIO, so that it runs under callgrind.
 add_executable(bench_predict predict.cpp ${PROJECT_SOURCE_DIR}/renderer/src/auto_tessellation.cpp
                              ${PROJECT_SOURCE_DIR}/renderer/src/camera_matrices.cpp
-                             ${PROJECT_SOURCE_DIR}/renderer/src/normal_matrix.cpp)
+                             ${PROJECT_SOURCE_DIR}/renderer/src/normal_matrix.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/teapot.cpp)
 target_include_directories(bench_predict PRIVATE ${PROJECT_SOURCE_DIR}/renderer/include
                                                  ${PROJECT_SOURCE_DIR}/renderer/src)
 target_link_libraries(bench_predict PRIVATE halfway::protocol)
