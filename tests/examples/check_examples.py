@@ -28,15 +28,14 @@ import sys
 import time
 import zlib
 
-import jsonschema
-from jsonschema import Draft202012Validator
-
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 EXAMPLES = os.path.join(ROOT, "examples")
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
+sys.path.insert(0, os.path.join(ROOT, "tests", "schema"))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
-from check_daemon import Daemon  # noqa: E402
+import check_schema  # noqa: E402
 import make_web_gallery  # noqa: E402
+from check_daemon import Daemon  # noqa: E402
 
 # The tolerance. A pixel "differs" when one of its channels (R, G, B, A; an RGB image has alpha
 # 255) is more than CHANNEL_TOLERANCE 8-bit levels from the committed image. An example fails
@@ -216,19 +215,6 @@ def example_files():
     return dict(sorted(found.items()))
 
 
-def schema_validator():
-    with open(os.path.join(ROOT, "protocol", "scene.schema.json")) as file:
-        schema = json.load(file)
-
-    class LocalOnly(jsonschema.RefResolver):
-        # Every reference is local (#/$defs/...); never fetch anything.
-        def resolve_remote(self, uri):
-            raise jsonschema.exceptions.RefResolutionError(f"remote reference {uri} refused")
-
-    resolver = LocalOnly.from_schema(schema, id_of=Draft202012Validator.ID_OF)
-    return Draft202012Validator(schema, resolver=resolver)
-
-
 def json_blocks(markdown):
     return re.findall(r"```json\n(.*?)```", markdown, re.S)
 
@@ -296,7 +282,9 @@ def main():
                                 "run tools/make_web_gallery.py")
     except OSError as error:
         failures.append(f"clients/web/gallery_examples.js: {error.strerror}")
-    validator = schema_validator()
+    schema_report = check_schema.Report()
+    validator = check_schema.load_validator(schema_report)
+    failures += schema_report.failures
     for name, (scene_path, _) in complete.items():
         with open(scene_path) as file:
             for error in validator.iter_errors(json.load(file)):
