@@ -33,6 +33,10 @@ endfunction()
 halfway_add_fuzzer(parse_scene SOURCES parse_scene_fuzzer.cpp LIBS halfway::protocol
                    SEEDS ${PROJECT_SOURCE_DIR}/tests/data/scenes)
 
+# `halfway import`'s model reading (tools/import/, Assimp), in process.
+halfway_add_fuzzer(model_import SOURCES model_import_fuzzer.cpp LIBS halfway_import
+                                                                    halfway::protocol)
+
 halfway_add_fuzzer(mesh_spans SOURCES mesh_spans_fuzzer.cpp LIBS halfway::protocol)
 target_include_directories(fuzz_mesh_spans_replay PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
 if(HALFWAY_FUZZ)

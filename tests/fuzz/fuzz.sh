@@ -25,7 +25,7 @@ if [ "${1:-}" = --build ]; then
 fi
 seconds=${1:-60}
 shift || true
-all_targets=(parse_scene mesh_spans http_headers http_session)
+all_targets=(parse_scene mesh_spans http_headers http_session model_import)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
     targets=("${all_targets[@]}")

@@ -62,7 +62,10 @@ json rgb_json(double r, double g, double b) {
 std::optional<aiColor4D> material_colour(const aiMaterial& material, const char* key, unsigned type,
                                          unsigned index) {
     aiColor4D value;
-    if (material.Get(key, type, index, value) == aiReturn_SUCCESS) {
+    // A colour with a non-finite component is as good as absent: the scene has no spelling for
+    // it (JSON has no NaN).
+    if (material.Get(key, type, index, value) == aiReturn_SUCCESS && std::isfinite(value.r) &&
+        std::isfinite(value.g) && std::isfinite(value.b) && std::isfinite(value.a)) {
         return value;
     }
     return std::nullopt;
@@ -281,6 +284,17 @@ bool is_affine(const glm::dmat4& m) {
     return m[0][3] == 0 && m[1][3] == 0 && m[2][3] == 0 && m[3][3] == 1;
 }
 
+bool is_finite(const glm::dmat4& m) {
+    for (int column = 0; column < 4; ++column) {
+        for (int row = 0; row < 4; ++row) {
+            if (!std::isfinite(m[column][row])) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
 std::map<unsigned, std::string> material_names(const aiScene& scene) {
     std::map<unsigned, std::string> names;
     std::set<std::string> taken;
@@ -328,6 +342,10 @@ import_result convert(const aiScene& scene, const import_options& options, const
     glm::dvec3 high(-std::numeric_limits<double>::infinity());
     std::uint64_t triangles = 0;
     for (const auto& object : placed) {
+        if (!is_finite(object.world)) {
+            throw import_error("node '" + object.node_name +
+                               "' has a transform with a non-finite element");
+        }
         if (!is_affine(object.world)) {
             throw import_error("node '" + object.node_name +
                                "' has a projective transform (its last row is not 0 0 0 1)");
@@ -382,6 +400,10 @@ import_result convert(const aiScene& scene, const import_options& options, const
             used_materials.insert(material_index);
         }
         const glm::dmat4 model = root * object.world;
+        if (!is_finite(model)) {
+            throw import_error("scaling node '" + object.node_name +
+                               "' to a unit overflows a double");
+        }
         if (model != glm::dmat4(1.0)) {
             entry["transform"] = matrix_json(model);
         }
