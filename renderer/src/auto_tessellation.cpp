@@ -161,6 +161,38 @@ struct surface_point {
     glm::dvec3 normal;
 };
 
+// The teapot's patches at every quarter step of an n x n grid (n one of the reference
+// subdivisions), in object space at size 1: they do not depend on the scene, so they are
+// evaluated once (about 1.7 MB for n = 8 and 6.5 MB for n = 16) rather than for every frame's
+// prediction. Row-major per patch, (4 n + 1)^2 points each.
+const std::vector<surface_point>* teapot_quarter_grid(std::uint32_t n) {
+    const auto make = [](std::uint32_t subdivisions) {
+        const std::size_t side = std::size_t{4} * subdivisions + 1;
+        std::vector<surface_point> points;
+        points.reserve(protocol::teapot_data::patch_count * side * side);
+        for (std::size_t p = 0; p < protocol::teapot_data::patch_count; ++p) {
+            for (std::size_t qi = 0; qi < side; ++qi) {
+                for (std::size_t qj = 0; qj < side; ++qj) {
+                    const auto e = teapot::evaluate(p, double(qj) / double(side - 1),
+                                                    double(qi) / double(side - 1));
+                    points.push_back({teapot::to_object_space(e.position, 1),
+                                      teapot::normal_to_object_space(e.normal)});
+                }
+            }
+        }
+        return points;
+    };
+    if (n == teapot_reference_subdivisions) {
+        static const std::vector<surface_point> coarse = make(n);
+        return &coarse;
+    }
+    if (n == 2 * teapot_reference_subdivisions) {
+        static const std::vector<surface_point> fine = make(n);
+        return &fine;
+    }
+    return nullptr;
+}
+
 double bounding_radius(const protocol::mesh& shape) {
     if (const auto* s = std::get_if<protocol::sphere>(&shape)) {
         return s->radius;
@@ -274,8 +306,15 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
     // A teapot is sampled patch by patch, each patch a stacks x slices grid over its [0, 1]^2.
     const std::size_t patch_count = pot != nullptr ? protocol::teapot_data::patch_count : 1;
     std::size_t patch = 0;
+    const std::vector<surface_point>* teapot_table =
+        pot != nullptr && slices == stacks ? teapot_quarter_grid(slices) : nullptr;
+    const std::size_t table_side = std::size_t{4} * slices + 1;
     // Row and column in quarters of a grid step.
     const auto surface_at = [&](std::size_t qi, std::size_t qj) {
+        if (teapot_table != nullptr) {
+            const surface_point& p = (*teapot_table)[(patch * table_side + qi) * table_side + qj];
+            return surface_point{pot->size * p.position, p.normal};
+        }
         if (pot != nullptr) {
             const auto p =
                 teapot::evaluate(patch, double(qj) / (4.0 * slices), double(qi) / (4.0 * stacks));
