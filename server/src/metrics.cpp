@@ -1,6 +1,14 @@
+#include <halfway/server/app_state.hpp>
 #include <halfway/server/metrics.hpp>
 
 #include <charconv>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <sys/resource.h>
+#include <unistd.h>
+#include <vector>
 
 namespace halfway::server {
 
@@ -45,22 +53,108 @@ std::string escape_label(std::string_view value) {
     return escaped;
 }
 
+std::string compiler_text() {
+#if defined(__clang__)
+    return "clang " __clang_version__;
+#elif defined(__GNUC__)
+    return "gcc " __VERSION__;
+#else
+    return "unknown";
+#endif
+}
+
+std::string file_text(const char* path) {
+    std::ifstream file(path);
+    return {std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
+}
+
+// The fields of /proc/self/stat after "pid (comm)" (comm may hold spaces and parentheses, so
+// the fields start after the last ')'): fields[0] is field 3 of proc(5), the state.
+std::vector<std::string> stat_fields_after_comm(const std::string& stat) {
+    const auto end_of_comm = stat.rfind(')');
+    if (end_of_comm == std::string::npos) {
+        return {};
+    }
+    std::istringstream rest(stat.substr(end_of_comm + 1));
+    return {std::istream_iterator<std::string>(rest), std::istream_iterator<std::string>()};
+}
+
 } // namespace
 
-void metrics_registry::histogram::observe(double value) {
+std::string process_exposition() {
+    const auto fields = stat_fields_after_comm(file_text("/proc/self/stat"));
+    // proc(5) numbers the fields from 1; fields[0] is field 3.
+    const auto field = [&fields](std::size_t number) {
+        return std::stod(fields.at(number - 3));
+    };
+    if (fields.size() < 22) {
+        return {};
+    }
+    const double ticks_per_second = static_cast<double>(sysconf(_SC_CLK_TCK));
+    const double page_bytes = static_cast<double>(sysconf(_SC_PAGESIZE));
+    std::string out;
+    write_header(out, "process_cpu_seconds_total", "counter",
+                 "Total user and system CPU time spent in seconds.");
+    write_sample(out, "process_cpu_seconds_total", "",
+                 number_text((field(14) + field(15)) / ticks_per_second));
+    write_header(out, "process_virtual_memory_bytes", "gauge", "Virtual memory size in bytes.");
+    write_sample(out, "process_virtual_memory_bytes", "", number_text(field(23)));
+    write_header(out, "process_resident_memory_bytes", "gauge", "Resident memory size in bytes.");
+    write_sample(out, "process_resident_memory_bytes", "", number_text(field(24) * page_bytes));
+    // The boot time, to which the process's start (in clock ticks since boot) is relative.
+    std::istringstream machine_stat(file_text("/proc/stat"));
+    for (std::string line; std::getline(machine_stat, line);) {
+        if (line.starts_with("btime ")) {
+            write_header(out, "process_start_time_seconds", "gauge",
+                         "Start time of the process since unix epoch in seconds.");
+            write_sample(out, "process_start_time_seconds", "",
+                         number_text(std::stod(line.substr(6)) + field(22) / ticks_per_second));
+            break;
+        }
+    }
+    write_header(out, "process_threads", "gauge", "Number of OS threads in the process.");
+    write_sample(out, "process_threads", "", number_text(field(20)));
+    std::error_code error;
+    std::size_t open_fds = 0;
+    // As the client libraries count: the listing's own descriptor included.
+    for (std::filesystem::directory_iterator entry("/proc/self/fd", error), end;
+         !error && entry != end; entry.increment(error)) {
+        ++open_fds;
+    }
+    if (!error) {
+        write_header(out, "process_open_fds", "gauge", "Number of open file descriptors.");
+        write_sample(out, "process_open_fds", "", std::to_string(open_fds));
+    }
+    rlimit descriptors{};
+    if (getrlimit(RLIMIT_NOFILE, &descriptors) == 0) {
+        write_header(out, "process_max_fds", "gauge", "Maximum number of open file descriptors.");
+        write_sample(out, "process_max_fds", "",
+                     descriptors.rlim_cur == RLIM_INFINITY
+                         ? std::string("+Inf")
+                         : std::to_string(static_cast<std::uint64_t>(descriptors.rlim_cur)));
+    }
+    return out;
+}
+
+void metrics_registry::histogram::observe_ms(double ms) {
+    const double seconds = ms / 1000.0;
     std::size_t bucket = 0;
-    while (bucket < bucket_bounds_ms.size() && value > bucket_bounds_ms[bucket]) {
+    while (bucket < bucket_bounds_seconds.size() && seconds > bucket_bounds_seconds[bucket]) {
         ++bucket;
     }
     ++counts[bucket];
-    sum += value;
+    sum += seconds;
     ++count;
 }
 
 void metrics_registry::count_request(std::string_view route, unsigned code, double ms) {
     const std::lock_guard lock(mutex_);
     ++requests_[{std::string(route), code}];
-    request_.observe(ms);
+    auto found = request_by_route_.find(route);
+    if (found == request_by_route_.end()) {
+        found = request_by_route_.emplace(std::string(route), histogram{}).first;
+    }
+    found->second.observe_ms(ms);
 }
 
 void metrics_registry::count_rejected() {
@@ -70,7 +164,7 @@ void metrics_registry::count_rejected() {
 
 void metrics_registry::observe_queue_wait(double ms) {
     const std::lock_guard lock(mutex_);
-    queue_wait_.observe(ms);
+    queue_wait_.observe_ms(ms);
 }
 
 void metrics_registry::count_finished(const job_outcome& outcome) {
@@ -81,8 +175,8 @@ void metrics_registry::count_finished(const job_outcome& outcome) {
         ++jobs_failed_;
     } else {
         ++jobs_done_;
-        render_.observe(outcome.render_ms);
-        encode_.observe(outcome.encode_ms);
+        render_.observe_ms(outcome.render_ms);
+        encode_.observe_ms(outcome.encode_ms);
     }
     geometry_cache_hits_ += outcome.geometry_cache_hits;
     geometry_cache_misses_ += outcome.geometry_cache_misses;
@@ -163,25 +257,32 @@ void metrics_registry::count_deliveries_exhausted() {
 
 void metrics_registry::observe_job_store_round_trip(double ms, bool ok) {
     std::lock_guard lock(mutex_);
-    job_store_round_trip_.observe(ms);
+    job_store_round_trip_.observe_ms(ms);
     if (!ok) {
         ++job_store_errors_;
     }
 }
 
-void metrics_registry::write_histogram(std::string& out, std::string_view name,
-                                       std::string_view help, const histogram& values) {
-    write_header(out, name, "histogram", help);
+void metrics_registry::write_histogram_samples(std::string& out, std::string_view name,
+                                               std::string_view labels, const histogram& values) {
     const std::string bucket_name = std::string(name) + "_bucket";
+    const std::string bucket_labels = labels.empty() ? "" : std::string(labels) + ",";
     std::uint64_t cumulative = 0;
     for (std::size_t i = 0; i < values.counts.size(); ++i) {
         cumulative += values.counts[i];
         const std::string bound =
-            i < bucket_bounds_ms.size() ? number_text(bucket_bounds_ms[i]) : "+Inf";
-        write_sample(out, bucket_name, "le=\"" + bound + "\"", std::to_string(cumulative));
+            i < bucket_bounds_seconds.size() ? number_text(bucket_bounds_seconds[i]) : "+Inf";
+        write_sample(out, bucket_name, bucket_labels + "le=\"" + bound + "\"",
+                     std::to_string(cumulative));
     }
-    write_sample(out, std::string(name) + "_sum", "", number_text(values.sum));
-    write_sample(out, std::string(name) + "_count", "", std::to_string(values.count));
+    write_sample(out, std::string(name) + "_sum", labels, number_text(values.sum));
+    write_sample(out, std::string(name) + "_count", labels, std::to_string(values.count));
+}
+
+void metrics_registry::write_histogram(std::string& out, std::string_view name,
+                                       std::string_view help, const histogram& values) {
+    write_header(out, name, "histogram", help);
+    write_histogram_samples(out, name, "", values);
 }
 
 std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
@@ -244,15 +345,27 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_canary_renders_total", "result=\"fail\"",
                  std::to_string(canaries_failed_));
 
-    write_histogram(out, "halfway_queue_wait_ms",
-                    "Time a job waited in the queue before a worker took it, in ms.", queue_wait_);
-    write_histogram(out, "halfway_render_ms", "Render and read-back time of done jobs, in ms.",
+    write_histogram(out, "halfway_queue_wait_seconds",
+                    "Time a job waited in the queue before a worker took it.", queue_wait_);
+    write_histogram(out, "halfway_render_seconds", "Render and read-back time of done jobs.",
                     render_);
-    write_histogram(out, "halfway_encode_ms", "Image encoding time of done jobs, in ms.", encode_);
-    write_histogram(out, "halfway_request_ms",
-                    "Time from a request's headers to its answer being queued for writing, in ms.",
-                    request_);
+    write_histogram(out, "halfway_encode_seconds", "Image encoding time of done jobs.", encode_);
+    write_header(out, "halfway_http_request_duration_seconds", "histogram",
+                 "Time from a request's headers to its answer being queued for writing, by "
+                 "route template (other: no route, and every 404).");
+    for (const auto& [route, values] : request_by_route_) {
+        write_histogram_samples(out, "halfway_http_request_duration_seconds",
+                                "route=\"" + escape_label(route) + "\"", values);
+    }
 
+    write_header(out, "halfway_build_info", "gauge",
+                 "The daemon's build: its version, the renderer version in every ETag and the "
+                 "compiler; always 1.");
+    write_sample(out, "halfway_build_info",
+                 "version=\"" + escape_label(app_state::version()) + "\",renderer_version=\"" +
+                     escape_label(app_state::renderer_version()) + "\",compiler=\"" +
+                     escape_label(compiler_text()) + "\"",
+                 "1");
     write_header(out, "halfway_instance_info", "gauge",
                  "This replica (--instance) and where its /v1/jobs live (job_store: memory or "
                  "redis); always 1.");
@@ -272,8 +385,8 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_header(out, "halfway_job_store_errors_total", "counter",
                  "Round trips to the shared job store that failed (refused, reset, timed out).");
     write_sample(out, "halfway_job_store_errors_total", "", std::to_string(job_store_errors_));
-    write_histogram(out, "halfway_job_store_round_trip_ms",
-                    "Round trips to the shared job store (a command or a pipeline), in ms.",
+    write_histogram(out, "halfway_job_store_round_trip_seconds",
+                    "Round trips to the shared job store (a command or a pipeline).",
                     job_store_round_trip_);
     if (gauges.job_store_up) {
         write_header(out, "halfway_job_store_up", "gauge",
@@ -349,6 +462,7 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  std::to_string(gauges.mesh_cache_misses));
     write_sample(out, "halfway_cache_misses_total", "cache=\"geometry\"",
                  std::to_string(geometry_cache_misses_));
+    out += process_exposition();
     return out;
 }
 

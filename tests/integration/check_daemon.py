@@ -11,7 +11,8 @@ Accept negotiation, ETag and If-None-Match, Server-Timing, the problem documents
 SIGTERM with a job in flight, concurrent clients each getting the bytes `halfway render`
 writes for the same scene, /metrics (parsed line by line, counters moved by exactly what the
 test did, histograms cumulative), /v1/default-scene.json, and --static (the web front-end,
-path traversal and symlinks refused). Standard library only.
+path traversal and symlinks refused). Standard library, and the Prometheus client library's
+strict exposition parser (Debian's python3-prometheus-client).
 """
 
 import http.client
@@ -25,6 +26,8 @@ import sys
 import tempfile
 import threading
 import time
+
+from prometheus_client.parser import text_string_to_metric_families
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 DEFAULT_SCENE_PATH = os.path.join(ROOT, "protocol", "default_scene.json")
@@ -54,6 +57,7 @@ class Daemon:
         env.update(env_extra or {})
         # Without the result cache unless asked: most checks count renders of repeated scenes.
         cache = [] if result_cache else ["--result-cache-bytes=0"]
+        self.started = time.time()
         self.process = subprocess.Popen([binary, "--port", "0", *cache, *args],
                                         stdout=subprocess.PIPE, stderr=self.log, env=env)
         line = [None]
@@ -88,6 +92,9 @@ class Daemon:
         all_headers = {"Content-Type": "application/json"}
         all_headers.update(headers or {})
         return self.request("POST", "/v1/render", scene_text.encode(), all_headers, timeout)
+
+    def version(self):
+        return json.loads(self.request("GET", "/v1/info")[2])["version"]
 
     def stderr(self):
         self.log.seek(0)
@@ -263,8 +270,10 @@ METRIC_LINE = re.compile(r'([a-zA-Z_:][a-zA-Z0-9_:]*)(\{[a-zA-Z_]\w*="(?:[^"\\\n
 
 
 def scrape(daemon, what):
-    """GET /metrics, parsed: {(name, ((label, value), ...)): float}; every line checked."""
+    """GET /metrics, parsed: {(name, ((label, value), ...)): float}; every line checked, and
+    the whole read by the Prometheus client library's strict parser."""
     status, headers, body = daemon.request("GET", "/metrics")
+    check_strict_exposition(body, what)
     check(status == 200, f"{what}: /metrics 200", status)
     check(headers.get("content-type") == "text/plain; version=0.0.4; charset=utf-8",
           f"{what}: /metrics Content-Type", headers.get("content-type"))
@@ -298,27 +307,115 @@ def metric(samples, name, **labels):
     return samples.get((name, tuple(sorted(labels.items()))), 0.0)
 
 
-HISTOGRAMS = ("halfway_queue_wait_ms", "halfway_render_ms", "halfway_encode_ms",
-              "halfway_request_ms")
+HISTOGRAMS = ("halfway_queue_wait_seconds", "halfway_render_seconds", "halfway_encode_seconds",
+              "halfway_http_request_duration_seconds")
 
 
 def check_histograms(samples, what):
+    """Each series of each histogram (one per route for the request duration): buckets up to
+    +Inf, cumulative, +Inf equal to _count, and a _sum."""
     for name in HISTOGRAMS:
-        buckets = sorted(((float(dict(labels)["le"]), value)
-                          for (sample, labels), value in samples.items()
-                          if sample == name + "_bucket"), key=lambda item: item[0])
-        check(len(buckets) >= 5 and buckets[-1][0] == float("inf"),
-              f"{what}: {name} has buckets up to +Inf", buckets[-1:])
-        counts = [value for _, value in buckets]
-        check(counts == sorted(counts), f"{what}: {name} buckets are cumulative", counts)
-        check(bool(buckets) and buckets[-1][1] == metric(samples, name + "_count"),
-              f"{what}: {name} +Inf == _count")
-        check((name + "_sum", ()) in samples, f"{what}: {name}_sum")
+        series = {}
+        for (sample, labels), value in samples.items():
+            if sample == name + "_bucket":
+                rest = tuple(item for item in labels if item[0] != "le")
+                series.setdefault(rest, []).append((float(dict(labels)["le"]), value))
+        check(bool(series), f"{what}: {name} has buckets")
+        for labels, buckets in series.items():
+            buckets.sort(key=lambda item: item[0])
+            where = f"{what}: {name}{dict(labels) or ''}"
+            check(len(buckets) >= 5 and buckets[-1][0] == float("inf"),
+                  f"{where} has buckets up to +Inf", buckets[-1:])
+            counts = [value for _, value in buckets]
+            check(counts == sorted(counts), f"{where} buckets are cumulative", counts)
+            check(buckets[-1][1] == samples.get((name + "_count", labels)),
+                  f"{where} +Inf == _count")
+            check((name + "_sum", labels) in samples, f"{where} _sum")
+        check(all(bound < 60 for buckets in series.values() for bound, _ in buckets[:-1]),
+              f"{what}: {name} buckets are in seconds")
+
+
+def check_strict_exposition(body, what):
+    """The exposition read by the Prometheus client library's parser, which refuses what
+    Prometheus would; and the naming guide's conventions the parser does not check."""
+    try:
+        families = {family.name: family
+                    for family in text_string_to_metric_families(body.decode())}
+    except ValueError as error:
+        check(False, f"{what}: the Prometheus parser reads the exposition", error)
+        return
+    for family in families.values():
+        if family.type == "counter":
+            # The parser strips _total from a counter family's name.
+            check(all(sample.name == family.name + "_total" or sample.name.endswith("_created")
+                      for sample in family.samples), f"{what}: counter {family.name} ends in _total")
+        if family.type == "histogram":
+            check(family.name.endswith("_seconds") or family.name.endswith("_bytes"),
+                  f"{what}: histogram {family.name} has a base unit")
+        check(not family.name.endswith("_ms"), f"{what}: {family.name} is not in ms")
+    for name, kind in (("process_cpu_seconds", "counter"), ("process_resident_memory_bytes", "gauge"),
+                       ("process_virtual_memory_bytes", "gauge"), ("process_open_fds", "gauge"),
+                       ("process_max_fds", "gauge"), ("process_start_time_seconds", "gauge"),
+                       ("process_threads", "gauge"), ("halfway_build_info", "gauge"),
+                       ("halfway_http_request_duration_seconds", "histogram")):
+        check(name in families and families[name].type == kind, f"{what}: {name} is a {kind}",
+              families.get(name) and families[name].type)
+
+
+def proc_status(pid):
+    """/proc/PID/status as {field: first word of the value}."""
+    with open(f"/proc/{pid}/status") as status:
+        return dict((line.split(":", 1)[0], line.split(":", 1)[1].split()[0])
+                    for line in status if line.split(":", 1)[1].split())
+
+
+def check_process_metrics(daemon, samples, scraped_between):
+    """The process_* metrics against what /proc says about the daemon (read right after the
+    scrape, so a little slack for what moved between)."""
+    pid = daemon.process.pid
+    status = proc_status(pid)
+    rss = int(status["VmRSS"]) * 1024
+    check(abs(metric(samples, "process_resident_memory_bytes") - rss) <= max(rss * 0.2, 4 << 20),
+          "metrics: process_resident_memory_bytes is the daemon's RSS",
+          (metric(samples, "process_resident_memory_bytes"), rss))
+    virtual = int(status["VmSize"]) * 1024
+    check(abs(metric(samples, "process_virtual_memory_bytes") - virtual) <= max(virtual * 0.1,
+                                                                                 64 << 20),
+          "metrics: process_virtual_memory_bytes is the daemon's VmSize",
+          (metric(samples, "process_virtual_memory_bytes"), virtual))
+    check(metric(samples, "process_threads") == int(status["Threads"]),
+          "metrics: process_threads is the daemon's thread count",
+          (metric(samples, "process_threads"), status["Threads"]))
+    fds = len(os.listdir(f"/proc/{pid}/fd"))
+    check(abs(metric(samples, "process_open_fds") - fds) <= 2,
+          "metrics: process_open_fds is the daemon's descriptor count",
+          (metric(samples, "process_open_fds"), fds))
+    with open(f"/proc/{pid}/limits") as limits:
+        soft = next(line.split()[3] for line in limits if line.startswith("Max open files"))
+    check(metric(samples, "process_max_fds") == (float("inf") if soft == "unlimited"
+                                                  else float(soft)),
+          "metrics: process_max_fds is the soft RLIMIT_NOFILE", (metric(samples, "process_max_fds"),
+                                                                 soft))
+    started = metric(samples, "process_start_time_seconds")
+    check(daemon.started - 2 <= started <= scraped_between[0] + 1,
+          "metrics: process_start_time_seconds is when the daemon started",
+          (started, daemon.started))
+    cpu = metric(samples, "process_cpu_seconds_total")
+    check(0 < cpu <= (scraped_between[1] - daemon.started) * os.cpu_count() + 1,
+          "metrics: process_cpu_seconds_total is positive and possible", cpu)
+    build = [(dict(labels), value) for (name, labels), value in samples.items()
+             if name == "halfway_build_info"]
+    check(len(build) == 1 and build[0][1] == 1 and build[0][0].get("version") == daemon.version()
+          and build[0][0].get("renderer_version", "").startswith("halfway-") and
+          build[0][0].get("compiler"),
+          "metrics: one halfway_build_info{version,renderer_version,compiler} 1, the version "
+          "/v1/info's", build)
 
 
 def check_metrics(daemon, default_scene):
     """What a few requests do to /metrics: exactly those counts, and nothing per raw path."""
     before = scrape(daemon, "metrics before")
+    check_process_metrics(daemon, before, (time.time(), time.time()))
     renders = 3
     for i in range(renders):
         check(daemon.render(default_scene)[0] == 200, f"metrics: render {i} 200")
@@ -341,13 +438,16 @@ def check_metrics(daemon, default_scene):
           moved("halfway_jobs_total", status="done"))
     check(moved("halfway_jobs_total", status="failed") == 0, "metrics: no job failed")
     check(moved("halfway_jobs_total", status="rejected") == 0, "metrics: no job rejected")
-    for name in ("halfway_queue_wait_ms", "halfway_render_ms", "halfway_encode_ms"):
+    for name in ("halfway_queue_wait_seconds", "halfway_render_seconds", "halfway_encode_seconds"):
         check(moved(name + "_count") == renders, f"metrics: {name}_count moved by {renders}",
               moved(name + "_count"))
-    check(moved("halfway_render_ms_sum") > 0, "metrics: render time adds up")
-    # The renders, the invalid scene, the 404 and the first scrape.
-    check(moved("halfway_request_ms_count") == renders + 3, "metrics: request_ms_count",
-          moved("halfway_request_ms_count"))
+    check(0 < moved("halfway_render_seconds_sum") < 60, "metrics: render time adds up, in s",
+          moved("halfway_render_seconds_sum"))
+    # The renders and the invalid scene; the 404; the first scrape: each under its route.
+    duration = "halfway_http_request_duration_seconds_count"
+    for route, count in (("/v1/render", renders + 1), ("other", 1), ("/metrics", 1)):
+        check(moved(duration, route=route) == count, f"metrics: {duration}{{route={route}}}",
+              moved(duration, route=route))
     check(moved("halfway_cache_hits_total", cache="program") +
           moved("halfway_cache_misses_total", cache="program") == renders,
           "metrics: one program cache lookup per render")
@@ -802,10 +902,11 @@ def check_jobs(binary, halfway, default_scene, scratch):
         check(moved("halfway_jobs_cancelled_total", reason="delete") == 2,
               "jobs: metrics count both DELETEs", moved("halfway_jobs_cancelled_total",
                                                         reason="delete"))
-        check(moved("halfway_render_ms_count") == 0 and
+        check(moved("halfway_render_seconds_count") == 0 and
               moved("halfway_jobs_total", status="done") == 0,
-              "jobs: neither cancelled job counts as rendered", moved("halfway_render_ms_count"))
-        check(moved("halfway_queue_wait_ms_count") == 1,
+              "jobs: neither cancelled job counts as rendered",
+              moved("halfway_render_seconds_count"))
+        check(moved("halfway_queue_wait_seconds_count") == 1,
               "jobs: only the running job was taken by the worker")
 
         # Ended jobs: DELETE removes them; unknown ids are 404.

@@ -1,13 +1,16 @@
 #pragma once
 
 // The counters, histograms and gauges of GET /metrics (docs/protocol.md section 7), written in the
-// Prometheus text exposition format 0.0.4.
+// Prometheus text exposition format 0.0.4 and named by the Prometheus naming guide: durations in
+// seconds (`_seconds` histograms), counters ending in `_total`, `halfway_build_info`, and the
+// `process_*` metrics the Prometheus client libraries define, read from /proc/self.
 
 #include <halfway/server/render_job.hpp>
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -42,20 +45,23 @@ struct metrics_gauges {
 // guards everything: an update is a few additions under a lock that is never contended for
 // long (a handful of updates per request, against renders of milliseconds), and, unlike
 // independent atomics, it gives every scrape a consistent snapshot: a histogram's +Inf bucket
-// always equals its _count, and jobs_total{done} always equals render_ms's _count.
+// always equals its _count, and jobs_total{done} always equals render_seconds's _count.
+// The callers measure in milliseconds (as Server-Timing and the job status report them); the
+// registry keeps and writes seconds.
 class metrics_registry {
 public:
     enum class cancel_reason { disconnect, deleted, shutdown };
     // Where in a worker's handling of a job an exception was caught (worker_pool.hpp).
     enum class fault_stage { render, encode, complete };
 
-    // Bucket upper bounds in milliseconds, shared by the four histograms: from sub-ms answers
-    // (/healthz, cached 304s) to multi-second renders of large MSAA scenes.
-    static constexpr std::array<double, 14> bucket_bounds_ms{
-        0.5, 1, 2.5, 5, 10, 25, 50, 100, 250, 500, 1000, 2500, 5000, 10000};
+    // Bucket upper bounds in seconds, shared by the histograms: from sub-ms answers (/healthz,
+    // cached 304s) to multi-second renders of large MSAA scenes.
+    static constexpr std::array<double, 14> bucket_bounds_seconds{
+        0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10};
 
-    // One answered request. `route` is a route template ("/v1/render") or "other"; callers
-    // never pass a raw path, so unknown paths cannot grow the label set.
+    // One answered request, `ms` after its headers were read. `route` is a route template
+    // ("/v1/render") or "other"; callers never pass a raw path, so unknown paths cannot grow
+    // the label set (of halfway_http_requests_total nor of the duration histogram).
     void count_request(std::string_view route, unsigned code, double ms);
     // A job the queue refused (queue_full or shutting down).
     void count_rejected();
@@ -100,11 +106,15 @@ public:
 private:
     struct histogram {
         // Per bucket (not cumulative); the last one is +Inf.
-        std::array<std::uint64_t, bucket_bounds_ms.size() + 1> counts{};
-        double sum = 0;
+        std::array<std::uint64_t, bucket_bounds_seconds.size() + 1> counts{};
+        double sum = 0; // seconds
         std::uint64_t count = 0;
-        void observe(double value);
+        void observe_ms(double ms);
     };
+    // The _bucket, _sum and _count samples of one histogram; `labels` (`route="/v1/render"`)
+    // go before each bucket's le.
+    static void write_histogram_samples(std::string& out, std::string_view name,
+                                        std::string_view labels, const histogram& values);
     static void write_histogram(std::string& out, std::string_view name, std::string_view help,
                                 const histogram& values);
 
@@ -139,7 +149,12 @@ private:
     histogram queue_wait_;
     histogram render_;
     histogram encode_;
-    histogram request_;
+    std::map<std::string, histogram, std::less<>> request_by_route_;
 };
+
+// The process_* metrics of the Prometheus client libraries (process_cpu_seconds_total,
+// process_resident_memory_bytes, ...) plus process_threads, for this process, read from
+// /proc/self; on a system without /proc, nothing.
+std::string process_exposition();
 
 } // namespace halfway::server
