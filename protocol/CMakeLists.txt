@@ -8,6 +8,7 @@ add_library(halfway_protocol
     src/limits.cpp
     src/mesh_cache.cpp
     src/mesh_size.cpp
+    src/mesh_store.cpp
     src/mesh_spans.cpp
     src/nearest_name.cpp
     src/parse_scene.cpp
