@@ -22,6 +22,7 @@ add_library(halfway_server
     src/job_store.cpp
     src/listener.cpp
     src/local_job_service.cpp
+    src/logger.cpp
     src/metrics.cpp
     src/probe.cpp
     src/redis_client.cpp

@@ -233,6 +233,17 @@ std::vector<option> make_options() {
                            c.instance = std::string(v);
                            return std::string();
                        }});
+    options.push_back({"log-format",
+                       "text (a timestamp and the message) or json (one object per line: "
+                       "time, level, event, and a request's fields)",
+                       "text", [](server::server_config& c, std::string_view v) {
+                           const auto format = server::parse_log_format(v);
+                           if (!format) {
+                               return std::string("must be text or json");
+                           }
+                           c.log_output_format = *format;
+                           return std::string();
+                       }});
     options.push_back({"max-deliveries",
                        "with --job-store: a job handed to renderers this many times without "
                        "being finished fails (render_failed) instead of being claimed again",

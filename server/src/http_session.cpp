@@ -1,10 +1,11 @@
 #include <halfway/server/http_session.hpp>
+#include <halfway/server/logger.hpp>
+#include <halfway/server/responses.hpp>
 
 #include <boost/beast/core/string.hpp>
 
 #include <algorithm>
 #include <cstdio>
-#include <iostream>
 #include <iterator>
 
 namespace halfway::server {
@@ -25,6 +26,25 @@ std::string format_log_ms(double ms) {
     char text[32];
     std::snprintf(text, sizeof text, "%.3f", ms);
     return text;
+}
+
+// "127.0.0.1:40312" for TCP ("[::1]:40312" for IPv6); a local socket's path (empty for the
+// fuzzer's socket pairs).
+std::string peer_text(const tcp::socket& socket) {
+    beast::error_code ec;
+    const auto peer = socket.remote_endpoint(ec);
+    if (ec) {
+        return "";
+    }
+    const auto address = peer.address().to_string();
+    return (peer.address().is_v6() ? "[" + address + "]" : address) + ":" +
+           std::to_string(peer.port());
+}
+
+std::string peer_text(const net::local::stream_protocol::socket& socket) {
+    beast::error_code ec;
+    const auto peer = socket.remote_endpoint(ec);
+    return ec ? "" : std::string(peer.path());
 }
 
 // Room in the read buffer beyond max_header_bytes: one read's worth of body bytes, a pipelined
@@ -120,7 +140,8 @@ http_session<Protocol>::http_session(socket_type&& socket,
       chunk_header_(
           [this](std::uint64_t size, beast::string_view extensions, beast::error_code& ec) {
               on_chunk_header(size, std::string_view(extensions.data(), extensions.size()), ec);
-          }) {}
+          }),
+      client_(peer_text(stream_.socket())) {}
 
 template <typename Protocol>
 void http_session<Protocol>::run() {
@@ -458,9 +479,15 @@ void http_session<Protocol>::log(std::uint64_t serial, std::string_view text) {
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
             .count();
-    std::cerr << (method_ + " " + path_ + " - " + format_log_ms(ms) + " ms id=" + request_id_ +
-                  " " + std::string(text) + "\n")
-              << std::flush;
+    log_event(log_level::warning, "request_note",
+              method_ + " " + path_ + " - " + format_log_ms(ms) + " ms id=" + request_id_ + " " +
+                  std::string(text),
+              {{"client", client_},
+               {"method", method_},
+               {"path", path_},
+               {"duration_ms", ms},
+               {"request_id", request_id_},
+               {"note", text}});
 }
 
 template <typename Protocol>
@@ -483,10 +510,25 @@ void http_session<Protocol>::send(response answer, bool close) {
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
             .count();
-    // One line per request, written with one call so that lines never interleave.
-    const std::string line = method_ + " " + path_ + " " + std::to_string(response_.result_int()) +
-                             " " + format_log_ms(ms) + " ms id=" + request_id_ + "\n";
-    std::cerr << line << std::flush;
+    // One line per request. The body's bytes, 0 for HEAD (its Content-Length says what GET
+    // would send).
+    const auto status = response_.result_int();
+    const auto cache = response_.find(cache_header);
+    log_event(
+        status >= 500 ? log_level::error : log_level::info, "request",
+        method_ + " " + path_ + " " + std::to_string(status) + " " + format_log_ms(ms) +
+            " ms id=" + request_id_,
+        {{"client", client_},
+         {"method", method_},
+         {"path", path_},
+         {"route", route_},
+         {"status", std::int64_t{status}},
+         {"bytes", static_cast<std::int64_t>(response_.body().size())},
+         {"duration_ms", ms},
+         cache == response_.end()
+             ? log_field{"cache", nullptr}
+             : log_field{"cache", std::string_view(cache->value().data(), cache->value().size())},
+         {"request_id", request_id_}});
     // Counted here, once per answer, before it is written: a client that has read an answer
     // finds it in the next scrape.
     handler_->answered(route_, response_.result_int(), ms);

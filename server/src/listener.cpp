@@ -1,4 +1,5 @@
 #include <halfway/server/listener.hpp>
+#include <halfway/server/logger.hpp>
 
 #include <algorithm>
 #include <iostream>
@@ -64,7 +65,9 @@ void listener::log_accept_error(const beast::error_code& ec) {
     if (out_of_resources(ec)) {
         line += "; accepting paused for " + std::to_string(next_pause_.count()) + " ms";
     }
-    std::cerr << line + "\n" << std::flush;
+    log_event(log_level::error, "accept_error", line,
+              {{"error", ec.message()},
+               {"unlogged_errors", static_cast<std::int64_t>(unlogged_errors_)}});
     last_logged_ = now;
     unlogged_errors_ = 0;
 }

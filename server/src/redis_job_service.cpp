@@ -1,6 +1,7 @@
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/render_cost.hpp>
 #include <halfway/server/app_state.hpp>
+#include <halfway/server/logger.hpp>
 #include <halfway/server/redis_job_service.hpp>
 
 #include <algorithm>
@@ -414,12 +415,16 @@ void redis_job_service::log(const std::string& text) {
         ++suppressed_logs_;
         return;
     }
-    std::cerr << "halfwayd: " << state_.instance << ": job store " << endpoint_.display() << ": "
-              << text;
+    std::string line =
+        "halfwayd: " + state_.instance + ": job store " + endpoint_.display() + ": " + text;
     if (suppressed_logs_ != 0) {
-        std::cerr << " (" << suppressed_logs_ << " more such lines in the last second)";
+        line += " (" + std::to_string(suppressed_logs_) + " more such lines in the last second)";
     }
-    std::cerr << "\n" << std::flush;
+    log_event(log_level::warning, "job_store", line,
+              {{"instance", state_.instance},
+               {"job_store", endpoint_.display()},
+               {"detail", text},
+               {"suppressed", static_cast<std::int64_t>(suppressed_logs_)}});
     suppressed_logs_ = 0;
     last_log_ = now;
 }

@@ -1,6 +1,7 @@
 #include <halfway/server/app_state.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/listener.hpp>
+#include <halfway/server/logger.hpp>
 #include <halfway/server/net.hpp>
 #include <halfway/server/server.hpp>
 
@@ -50,10 +51,12 @@ private:
 } // namespace
 
 int run_server(const server_config& config, std::ostream& announce) {
+    set_log_format(config.log_output_format);
     auto state = std::make_shared<app_state>(config);
     const unsigned started = state->workers.start();
     for (const auto& error : state->workers.start_errors()) {
-        std::cerr << "halfwayd: no OpenGL context: " << error << "\n";
+        log_event(log_level::error, "no_context", "halfwayd: no OpenGL context: " + error,
+                  {{"error", error}});
     }
     if (started == 0) {
         state->queue.close();
@@ -61,10 +64,16 @@ int run_server(const server_config& config, std::ostream& announce) {
         return exit_no_context;
     }
     const auto backend = state->workers.backend();
-    std::cerr << "halfwayd: " << state->workers.size() << " worker(s) on " << backend.gl_renderer
-              << " (" << backend.device << ")\n";
-    std::cerr << "halfwayd: instance " << state->instance << ", jobs in "
-              << state->jobs->describe().value("store", std::string("this process")) << "\n";
+    log_event(log_level::info, "workers_started",
+              "halfwayd: " + std::to_string(state->workers.size()) + " worker(s) on " +
+                  backend.gl_renderer + " (" + backend.device + ")",
+              {{"workers", static_cast<std::int64_t>(state->workers.size())},
+               {"gl_renderer", backend.gl_renderer},
+               {"device", backend.device}});
+    const std::string store = state->jobs->describe().value("store", std::string("this process"));
+    log_event(log_level::info, "instance",
+              "halfwayd: instance " + state->instance + ", jobs in " + store,
+              {{"instance", state->instance}, {"job_store", store}});
     state->jobs->start();
 
     // One I/O thread: parsing and validation are cheap next to a render, and the rendering
@@ -83,7 +92,9 @@ int run_server(const server_config& config, std::ostream& announce) {
         if (ec) {
             return;
         }
-        std::cerr << "halfwayd: signal " << signal_number << ": draining\n";
+        log_event(log_level::info, "draining",
+                  "halfwayd: signal " + std::to_string(signal_number) + ": draining",
+                  {{"signal", std::int64_t{signal_number}}});
         // Phase one: no new work. Readiness fails, the acceptor closes, the queue refuses.
         state->draining = true;
         accepting->stop();
@@ -91,12 +102,15 @@ int run_server(const server_config& config, std::ostream& announce) {
         // Queued /v1/jobs jobs have nobody waiting on the answer: cancelled, not rendered. A
         // /v1/render client still waits, and running jobs finish within the drain time.
         if (const auto cancelled = state->jobs->cancel_queued()) {
-            std::cerr << "halfwayd: cancelled " << cancelled << " queued job(s)\n";
+            log_event(log_level::info, "queued_jobs_cancelled",
+                      "halfwayd: cancelled " + std::to_string(cancelled) + " queued job(s)",
+                      {{"jobs", static_cast<std::int64_t>(cancelled)}});
         }
         // A second signal means now.
         signals.async_wait([](beast::error_code second_ec, int) {
             if (!second_ec) {
-                std::cerr << "halfwayd: second signal: exiting now\n";
+                log_event(log_level::warning, "second_signal",
+                          "halfwayd: second signal: exiting now");
                 std::_Exit(exit_drain_timeout);
             }
         });
@@ -119,13 +133,14 @@ int run_server(const server_config& config, std::ostream& announce) {
 
     if (timed_out) {
         // A job is still running on a worker; joining it could wait forever.
-        std::cerr << "halfwayd: drain timeout: exiting with jobs unfinished\n";
+        log_event(log_level::error, "drain_timeout",
+                  "halfwayd: drain timeout: exiting with jobs unfinished");
         std::_Exit(exit_drain_timeout);
     }
     // The queue is closed and empty and nothing is running: the workers end now, destroying
     // their contexts on their own threads.
     state->workers.join();
-    std::cerr << "halfwayd: drained, exiting\n";
+    log_event(log_level::info, "drained", "halfwayd: drained, exiting");
     return exit_ok;
 }
 

@@ -1,5 +1,6 @@
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/server/canary.hpp>
+#include <halfway/server/logger.hpp>
 #include <halfway/server/server.hpp>
 #include <halfway/server/worker_pool.hpp>
 
@@ -202,8 +203,9 @@ void worker_pool::deliver(render_job& job, job_outcome outcome, bool inject_faul
             job.complete(
                 failed_outcome(queue_ms, "completing the job: " + current_exception_text()));
         } catch (...) {
-            std::cerr << "halfwayd: a job's completion failed twice; its client gets no answer "
-                         "before its deadline\n";
+            log_event(log_level::error, "completion_failed",
+                      "halfwayd: a job's completion failed twice; its client gets no answer "
+                      "before its deadline");
         }
     }
 }
@@ -215,10 +217,14 @@ void worker_pool::give_up_on(unsigned index, const std::shared_ptr<worker_slot>&
         std::to_string(static_cast<long long>(ran_ms)) +
         " ms, past --render-timeout-ms=" + std::to_string(options_.render_timeout.count());
     if (options_.abort_on_hang) {
-        std::cerr << "halfwayd: " << what << ": exiting (--abort-on-hang)\n" << std::flush;
+        log_event(log_level::error, "render_hung",
+                  "halfwayd: " + what + ": exiting (--abort-on-hang)",
+                  {{"worker", std::int64_t{index}}, {"ran_ms", ran_ms}});
         std::_Exit(exit_render_hung);
     }
-    std::cerr << "halfwayd: " << what << ": worker marked not ready and replaced\n" << std::flush;
+    log_event(log_level::error, "render_hung",
+              "halfwayd: " + what + ": worker marked not ready and replaced",
+              {{"worker", std::int64_t{index}}, {"ran_ms", ran_ms}});
     slot->ready.store(false);
     slot->geometry_bytes.store(0);
     --busy_;
@@ -318,8 +324,10 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
             }
             started_changed_.notify_all();
         } else if (!error.empty()) {
-            std::cerr << "halfwayd: worker " << index
-                      << ": its replacement has no context yet: " << error << "\n";
+            log_event(log_level::error, "no_context",
+                      "halfwayd: worker " + std::to_string(index) +
+                          ": its replacement has no context yet: " + error,
+                      {{"worker", std::int64_t{index}}, {"error", error}});
         }
     }
 
@@ -549,7 +557,9 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                             false);
                 }
             } catch (...) {
-                std::cerr << "halfwayd: worker " << index << ": a job failed twice over\n";
+                log_event(log_level::error, "job_failed_twice",
+                          "halfwayd: worker " + std::to_string(index) + ": a job failed twice over",
+                          {{"worker", std::int64_t{index}}});
             }
         }
     }

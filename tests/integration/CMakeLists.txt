@@ -12,6 +12,13 @@ else()
 endif()
 set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout})
 
+# The daemon's log: --log-format json (every stderr line one object; a request's fields true to
+# what the client saw, a cache hit among them), HALFWAY_LOG_FORMAT, the text format's timestamps.
+add_test(NAME daemon_logs
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_logs.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(daemon_logs PROPERTIES LABELS integration TIMEOUT 300)
+
 # The transport under pressure and against odd requests, over raw sockets: --max-connections,
 # descriptor exhaustion (no log flood, no spinning), the request-body byte budget with RSS
 # sampled, Host and obs-fold strictness, chunk extensions and trailers, screening before 100

@@ -677,7 +677,9 @@ def check_basics(daemon, halfway, default_scene, scratch):
 
     # Every request was logged with method, path, status, ms and id.
     log = daemon.stderr()
-    check(re.search(r"^POST /v1/render 200 [0-9.]+ ms id=check-daemon-1$", log, re.M) is not None,
+    # The text format: an RFC 3339 UTC timestamp with milliseconds, then the words.
+    check(re.search(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z "
+                    r"POST /v1/render 200 [0-9.]+ ms id=check-daemon-1$", log, re.M) is not None,
           "request log line")
 
 

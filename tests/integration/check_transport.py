@@ -235,7 +235,8 @@ def check_descriptor_exhaustion(binary):
         time.sleep(0.3)
 
         def accept_lines():
-            return len(re.findall(r"^halfwayd: accept: ", daemon.stderr(), re.M))
+            # After the text format's timestamp.
+            return len(re.findall(r"^\S+Z halfwayd: accept: ", daemon.stderr(), re.M))
 
         lines_before, cpu_before, started = accept_lines(), cpu_seconds(pid), time.monotonic()
         time.sleep(3.0)
@@ -406,8 +407,8 @@ def check_strictness(binary, scratch):
             answer = raw_exchange(daemon, chunked.replace(b"{}", str(i).encode()) + body)
             check(answer.startswith(b"HTTP/1.1 400 ") and b'"code":"invalid_value"' in answer,
                   f"malformed chunked body {body[:8]!r} -> 400", answer[:60])
-            check(re.search(rf"^POST /v1/render - .* id=bad-chunk-{i} .+$", daemon.stderr(), re.M)
-                  is not None, f"malformed chunked body {i}: the reason is logged")
+            check(re.search(rf"^\S+Z POST /v1/render - .* id=bad-chunk-{i} .+$", daemon.stderr(),
+                            re.M) is not None, f"malformed chunked body {i}: the reason is logged")
 
         # Chunk extensions: a short one is fine, 2 KiB is 400, and 64 MB is 400 long before it
         # has been sent.

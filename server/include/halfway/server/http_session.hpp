@@ -205,6 +205,7 @@ private:
     std::string request_id_;
     std::string method_;
     std::string path_;
+    std::string client_; // the peer's address and port, for the log
     std::string origin_; // the request's Origin header, empty when it had none
     std::string route_ = "other";
     bool keep_alive_ = true;

@@ -2,6 +2,7 @@
 
 #include <halfway/protocol/limits.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/server/logger.hpp>
 
 #include <chrono>
 #include <cstddef>
@@ -69,6 +70,8 @@ struct server_config {
     std::string job_store;
     // --instance: this replica's name in logs, metrics and job records; empty: HOST-PID.
     std::string instance;
+    // --log-format: stderr's lines as text (a timestamp and the words) or one JSON object each.
+    log_format log_output_format = log_format::text;
     std::chrono::milliseconds job_store_timeout{1000}; // connect and every Redis round trip
     // A job whose holder has not renewed its claim for this long is taken by another replica.
     std::chrono::milliseconds claim_after{5000};
