@@ -357,9 +357,10 @@ with tempfile.TemporaryDirectory() as tmp:
     check("memory bound", "ran out of memory (more than --max-memory-mb=4096)" in r.stderr,
           r.stderr)
 
-    # The CPU bound: a 500 x 500 grid takes seconds to read and join; one second is not enough.
+    # The CPU bound: a 700 x 700 grid takes about 5 s of CPU here to read, join and write (the
+    # 400 x 400 one 1.8 s); one second is not enough on a machine several times faster either.
     with open(d / "grid.obj", "w") as grid:
-        n = 500
+        n = 700
         grid.writelines(f"v {i} {j} 0\n" for i in range(n) for j in range(n))
         grid.writelines(f"f {a} {a + n} {a + n + 1} {a + 1}\n"
                         for a in (i * n + j + 1 for i in range(n - 1) for j in range(n - 1)))
