@@ -20,6 +20,7 @@ endif()
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(halfway_warnings)
 include(halfway_embed)
+include(halfway_version)
 
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(glm REQUIRED)

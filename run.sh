@@ -87,6 +87,12 @@ test)
         npm ci --prefix tests/browser --no-audit --no-fund >/dev/null
         cp tests/browser/package-lock.json tests/browser/node_modules/.installed-lock.json
     fi
+    # Redocly CLI for the openapi_lint test, exactly as tests/openapi/package-lock.json says.
+    if ! cmp -s tests/openapi/package-lock.json tests/openapi/node_modules/.installed-lock.json; then
+        log "npm ci in tests/openapi"
+        npm ci --prefix tests/openapi --no-audit --no-fund >/dev/null
+        cp tests/openapi/package-lock.json tests/openapi/node_modules/.installed-lock.json
+    fi
     log "all tiers"
     ctest --test-dir build --output-on-failure --parallel "$jobs"
     # One AddressSanitizer + UndefinedBehaviorSanitizer build serves the unit tier, the daemon

@@ -5,6 +5,15 @@
 find_package(Boost 1.81 REQUIRED)
 find_package(Threads REQUIRED)
 
+# The HTTP/1.1 client of the daemon's command-line clients (halfwayd --probe, halfway render
+# --server): sockets stay in server/, and the tool links this alone, not the daemon.
+add_library(halfway_http_client src/http_client.cpp)
+add_library(halfway::http_client ALIAS halfway_http_client)
+target_include_directories(halfway_http_client PUBLIC include)
+target_link_libraries(halfway_http_client PRIVATE Boost::headers Threads::Threads)
+target_compile_definitions(halfway_http_client PRIVATE BOOST_ASIO_NO_DEPRECATED)
+halfway_target_defaults(halfway_http_client)
+
 add_library(halfway_server
     src/app_state.cpp
     src/canary.cpp
@@ -14,6 +23,7 @@ add_library(halfway_server
     src/endpoints/render_endpoint.cpp
     src/endpoints/render_request.cpp
     src/endpoints/static_endpoint.cpp
+    src/error_pages.cpp
     src/halfway_routes.cpp
     src/http_negotiation.cpp
     src/http_problem.cpp
@@ -24,6 +34,7 @@ add_library(halfway_server
     src/local_job_service.cpp
     src/logger.cpp
     src/metrics.cpp
+    src/openapi_document.cpp
     src/probe.cpp
     src/redis_client.cpp
     src/redis_job_service.cpp
@@ -43,12 +54,15 @@ target_include_directories(halfway_server PUBLIC include PRIVATE src)
 # hiredis (Debian's libhiredis-dev): the shared job store's client (redis_client.hpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(hiredis REQUIRED IMPORTED_TARGET hiredis)
-target_link_libraries(halfway_server PUBLIC halfway::renderer Boost::headers Threads::Threads
+target_link_libraries(halfway_server PUBLIC halfway::renderer halfway::http_client Boost::headers
+                                            Threads::Threads
                                      PRIVATE PkgConfig::hiredis)
 target_compile_definitions(halfway_server PUBLIC BOOST_ASIO_NO_DEPRECATED
-                                          PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
+                                          PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}"
+                                                  HALFWAY_BUILD_VERSION="${HALFWAY_BUILD_VERSION}")
 halfway_target_defaults(halfway_server)
-# The OpenAPI 3.1 description served at /v1/openapi.json; check_daemon.py holds it to the routes.
+# The OpenAPI 3.1 description; /v1/openapi.json serves it with the scene schema bundled in
+# (openapi_document.cpp). route_table_test holds it to the routes.
 halfway_embed(TARGET halfway_server NAMESPACE halfway::server SYMBOL openapi_json
               FILE openapi.json)
 

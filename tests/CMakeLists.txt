@@ -48,9 +48,10 @@ add_test(NAME docs_citations
                  ${CMAKE_CURRENT_SOURCE_DIR}/..)
 set_tests_properties(docs_citations PROPERTIES LABELS unit TIMEOUT 60)
 
-# The command-line tool as a person uses it: files, stdin, exit codes, problem documents.
+# The command-line tool as a person uses it: files, stdin, exit codes, problem documents,
+# several scenes, --version, and --server against a halfwayd it starts on a free port.
 add_test(NAME cli COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_cli.py
-                          $<TARGET_FILE:halfway>)
+                          $<TARGET_FILE:halfway> $<TARGET_FILE:halfwayd>)
 set_tests_properties(cli PROPERTIES LABELS integration TIMEOUT 120)
 
 # The gallery (examples/, docs/gallery.md) and the tutorial (examples/tutorial/,
@@ -67,3 +68,4 @@ add_subdirectory(fuzz)
 add_subdirectory(gl)
 add_subdirectory(integration)
 add_subdirectory(browser)
+add_subdirectory(openapi)

@@ -4,30 +4,38 @@
 //     prints the canonical form of each valid scene (or its content hash with --hash, or one
 //     JSON line per file with --jsonl), and the RFC 9457 problem document of an invalid one on
 //     stderr.
-//   halfway render [options] [FILE | - | --default] -o OUT
-//     renders one scene offline through the same EGL + GL pipeline as the daemon.
+//   halfway render [options] [FILE | - | --default]... -o OUT
+//     renders scenes offline through the same EGL + GL pipeline as the daemon, or through a
+//     running daemon with --server URL; several scenes go to the folder OUT.
 //   halfway import [options] MODEL [-o scene.json]
 //     reads a model file (OBJ, PLY, STL, OFF, glTF, GLB) in a resource-limited child process
 //     and writes it as a scene (docs/import.md).
+//   halfway --version
 //
 // Exit status: 0 success, 1 invalid scene (or a model that cannot be imported), 2 usage or I/O
-// error, 3 no GL context could be created, 4 the render or the encoding failed.
+// error (a daemon that cannot be reached included), 3 no GL context could be created, 4 the
+// render or the encoding failed.
+// With several scenes each is tried and the status is the largest of theirs.
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/encode.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
-
-#include <isolated_import.hpp>
+#include <halfway/server/http_client.hpp>
 
 #include <charconv>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <isolated_import.hpp>
 #include <iterator>
+#include <limits>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -45,8 +53,9 @@ constexpr int exit_render_failed = 4;
 
 void print_usage(std::ostream& out) {
     out << "usage: halfway validate [options] [FILE | - | --default]...\n"
-           "       halfway render [options] [FILE | - | --default] -o OUT\n"
+           "       halfway render [options] [FILE | - | --default]... -o OUT\n"
            "       halfway import [options] MODEL [-o scene.json]\n"
+           "       halfway --version\n"
            "\n"
            "validate checks scenes against the halfway scene format (docs/scene.md).\n"
            "  FILE          a scene file; '-' reads standard input (the default)\n"
@@ -55,8 +64,13 @@ void print_usage(std::ostream& out) {
            "  --jsonl       one JSON object per scene and line: file, valid, hash or problem\n"
            "  --quiet       print nothing for valid scenes\n"
            "\n"
-           "render draws one scene with OpenGL through EGL (no window) and writes the image.\n"
-           "  -o OUT        the output file; '-' writes to standard output\n"
+           "render draws scenes with OpenGL through EGL (no window) and writes the images.\n"
+           "  -o OUT        the output file; '-' writes to standard output; a folder (made if\n"
+           "                absent, and required for several scenes) gets NAME.EXT for each\n"
+           "                scene file NAME.json (default.EXT for --default, stdin.EXT for -)\n"
+           "  --server URL  render through the halfwayd at URL (http://HOST:PORT) with\n"
+           "                POST /v1/render instead of here; the daemon's limits apply\n"
+           "  --server-timeout-ms N  the most one render through --server may take (60000)\n"
            "  --format F    png (default), exr (float colour, unclamped) or tiff; without it\n"
            "                the extension of OUT decides\n"
            "  --verbose     print the GL renderer and the stage timings on stderr\n"
@@ -201,12 +215,196 @@ std::optional<renderer::image_format> format_of_path(const std::string& path) {
     return renderer::format_from_name(extension == "tif" ? "tiff" : extension);
 }
 
+// One scene to render and where its image goes.
+struct render_item {
+    std::string source;      // a path, "-" or "--default"
+    std::string output_path; // a path or "-"
+};
+
+// The file name a scene's image gets in an output folder: its file's stem, or default / stdin.
+std::string output_name(const std::string& source, renderer::image_format format) {
+    std::string stem = source == "--default" ? "default"
+                       : source == "-"       ? "stdin"
+                                             : std::filesystem::path(source).stem().string();
+    return stem + "." + std::string(renderer::format_name(format));
+}
+
+// Where each scene's image goes: -o itself for one scene (unless it is a folder), else a file
+// in the folder -o names. "" on success, else the usage error.
+std::string plan_outputs(const std::vector<std::string>& sources, const std::string& output,
+                         renderer::image_format format, std::vector<render_item>& items) {
+    namespace fs = std::filesystem;
+    std::error_code ignored;
+    const bool into_folder = sources.size() > 1 || fs::is_directory(output, ignored);
+    if (!into_folder) {
+        items.push_back({sources.front(), output});
+        return {};
+    }
+    if (output == "-") {
+        return "several scenes need -o DIR, not standard output";
+    }
+    if (std::count(sources.begin(), sources.end(), "-") > 1) {
+        return "standard input ('-') can be read once";
+    }
+    std::error_code made;
+    fs::create_directories(output, made);
+    if (made || !fs::is_directory(output, ignored)) {
+        return "cannot make the folder " + output;
+    }
+    std::set<std::string> names;
+    for (const auto& source : sources) {
+        const auto name = output_name(source, format);
+        if (!names.insert(name).second) {
+            return "two scenes would both write " + name + " in " + output +
+                   " (render them into different folders)";
+        }
+        items.push_back({source, (fs::path(output) / name).string()});
+    }
+    return {};
+}
+
+bool write_output(const std::string& path, std::string_view bytes) {
+    if (path == "-") {
+        std::cout.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+        std::cout.flush();
+        return static_cast<bool>(std::cout);
+    }
+    std::ofstream file(path, std::ios::binary);
+    file.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    return static_cast<bool>(file);
+}
+
+// Renders here, one GL context for every scene (made at the first valid one).
+class local_renderer {
+public:
+    local_renderer(const protocol::limits& bounds, renderer::context_options context, bool verbose)
+        : bounds_(bounds), context_(std::move(context)), verbose_(verbose) {}
+
+    int render(const render_item& item, const std::string& text, renderer::image_format format) {
+        const auto parsed = protocol::parse_scene(text, bounds_);
+        if (!parsed.value) {
+            std::cerr << protocol::problem_document(parsed.faults)
+                             .dump(2, ' ', false, json::error_handler_t::replace)
+                      << "\n";
+            return exit_invalid;
+        }
+        if (!scene_renderer_) {
+            try {
+                scene_renderer_.emplace(renderer::gl_context::create(context_));
+            } catch (const renderer::context_error& error) {
+                std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
+                return exit_no_context;
+            }
+        }
+        protocol::scene scene = *parsed.value;
+        // "auto" slices and stacks: chosen for this scene, and said on stderr.
+        if (const auto choices = renderer::resolve_auto_tessellation(scene); !choices.empty()) {
+            std::cerr << "halfway render: auto tessellation: " << renderer::describe(choices)
+                      << "\n";
+        }
+        const auto rendered = scene_renderer_->render(
+            scene, {.float_samples = renderer::wants_float_samples(format)});
+        if (!rendered.picture) {
+            std::cerr << "halfway render: render failed: " << rendered.error << "\n";
+            return exit_render_failed;
+        }
+        const auto encode_start = std::chrono::steady_clock::now();
+        const auto encoded =
+            renderer::encode(*rendered.picture, format, parsed.value->output.compression);
+        const double encode_ms = milliseconds_since(encode_start);
+        if (!encoded.error.empty()) {
+            std::cerr << "halfway render: " << encoded.error << "\n";
+            return exit_render_failed;
+        }
+        if (!write_output(item.output_path,
+                          std::string_view(reinterpret_cast<const char*>(encoded.bytes.data()),
+                                           encoded.bytes.size()))) {
+            std::cerr << "halfway render: cannot write " << item.output_path << "\n";
+            return exit_usage;
+        }
+        if (verbose_) {
+            const auto& info = scene_renderer_->info();
+            std::cerr << "halfway render: " << item.output_path << ": " << rendered.picture->width
+                      << "x" << rendered.picture->height << " " << renderer::format_name(format)
+                      << ", " << encoded.bytes.size() << " bytes; render "
+                      << rendered.timings.render_ms << " ms, read-back "
+                      << rendered.timings.readback_ms << " ms, encode " << encode_ms << " ms; "
+                      << info.gl_renderer << " (" << info.device << ")\n";
+        }
+        return 0;
+    }
+
+private:
+    protocol::limits bounds_;
+    renderer::context_options context_;
+    bool verbose_;
+    std::optional<renderer::scene_renderer> scene_renderer_;
+};
+
+// `path` below the URL's path: http://host:8080 and http://host:8080/ name the daemon's root,
+// http://proxy/halfway/ a daemon behind a path prefix.
+std::string under_prefix(std::string prefix, std::string_view path) {
+    while (!prefix.empty() && prefix.back() == '/') {
+        prefix.pop_back();
+    }
+    return prefix + std::string(path);
+}
+
+// Renders through a running daemon: POST /v1/render with the scene as it was read (the daemon
+// parses and validates it, under its own limits) and Accept of the chosen format.
+int render_on_server(const halfway::server::http_url& server, std::chrono::milliseconds timeout,
+                     const render_item& item, const std::string& text,
+                     renderer::image_format format, bool verbose) {
+    const halfway::server::http_request_spec request{
+        .method = "POST",
+        .target = under_prefix(server.target, "/v1/render"),
+        .headers = {{"Content-Type", "application/json"},
+                    {"Accept", std::string(renderer::media_type(format))},
+                    {"User-Agent", std::string("halfway/") + HALFWAY_BUILD_VERSION}},
+        .body = text};
+    // The daemon's limits bound the image it answers with; the tool adds none of its own.
+    const auto reply = halfway::server::call_http(server, request, timeout,
+                                                  std::numeric_limits<std::uint64_t>::max());
+    if (!reply.answered) {
+        std::cerr << "halfway render: " << server.host << ":" << server.port << ": "
+                  << reply.failure << "\n";
+        return exit_usage;
+    }
+    if (reply.status != 200) {
+        // A problem document: printed as the offline path prints one.
+        const auto problem = json::parse(reply.body, nullptr, false);
+        std::cerr << (problem.is_discarded()
+                          ? "HTTP " + std::to_string(reply.status) + " " + reply.reason
+                          : problem.dump(2, ' ', false, json::error_handler_t::replace))
+                  << "\n";
+        // The scene's fault (400, 413, 422) is an invalid scene, as offline; anything else
+        // (503 queue_full, 504, 500) is the render's.
+        const bool scene_fault = reply.status == 400 || reply.status == 413 || reply.status == 422;
+        return scene_fault ? exit_invalid : exit_render_failed;
+    }
+    if (!write_output(item.output_path, reply.body)) {
+        std::cerr << "halfway render: cannot write " << item.output_path << "\n";
+        return exit_usage;
+    }
+    if (verbose) {
+        std::cerr << "halfway render: " << item.output_path << ": " << reply.body.size()
+                  << " bytes from " << server.host << ":" << server.port
+                  << "; Server-Timing: " << reply.header("Server-Timing")
+                  << "; Halfway-Cache: " << reply.header("Halfway-Cache") << "\n";
+    }
+    return 0;
+}
+
 int render(const std::vector<std::string>& args) {
     protocol::limits bounds;
-    std::optional<std::string> source;
+    bool limits_set = false;
+    std::vector<std::string> sources;
     std::optional<std::string> output_path;
     std::optional<renderer::image_format> format;
+    std::optional<halfway::server::http_url> server;
+    std::chrono::milliseconds server_timeout{60000};
     bool verbose = false;
+    bool device_set = false;
     renderer::context_options context = renderer::context_options_from_environment();
     for (std::size_t i = 0; i < args.size(); ++i) {
         const std::string& arg = args[i];
@@ -222,86 +420,85 @@ int render(const std::vector<std::string>& args) {
             }
         } else if (arg == "--egl-device" && has_value) {
             context.device = args[++i];
+            device_set = true;
+        } else if (arg == "--server" && has_value) {
+            std::string error;
+            server = halfway::server::parse_http_url(args[++i], error);
+            if (!server) {
+                std::cerr << "halfway render: --server " << args[i] << ": " << error << "\n";
+                return exit_usage;
+            }
+        } else if (arg == "--server-timeout-ms" && has_value) {
+            const std::string& value = args[++i];
+            std::uint64_t ms = 0;
+            const auto [end, error] =
+                std::from_chars(value.data(), value.data() + value.size(), ms);
+            if (value.empty() || error != std::errc{} || end != value.data() + value.size() ||
+                ms == 0) {
+                std::cerr << "halfway render: --server-timeout-ms: '" << value
+                          << "' is not a number >= 1\n";
+                return exit_usage;
+            }
+            server_timeout = std::chrono::milliseconds(ms);
         } else if (arg == "--verbose" || arg == "-v") {
             verbose = true;
         } else if (arg == "--help" || arg == "-h") {
             print_usage(std::cout);
             return 0;
-        } else if ((arg == "--default" || arg == "-" || arg.rfind("--", 0) != 0) && !source) {
-            source = arg;
+        } else if (arg == "--default" || arg == "-" || arg.rfind("--", 0) != 0) {
+            sources.push_back(arg);
         } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
             std::cerr << "halfway render: " << error << "\n";
             print_usage(std::cerr);
             return exit_usage;
+        } else {
+            limits_set = true;
         }
     }
     if (!output_path) {
         std::cerr << "halfway render: -o OUT is required ('-' for standard output)\n";
         return exit_usage;
     }
+    if (server && (limits_set || device_set)) {
+        std::cerr << "halfway render: with --server the daemon's limits and GPU apply: "
+                     "--LIMIT=N and --egl-device are for rendering here\n";
+        return exit_usage;
+    }
+    if (sources.empty()) {
+        sources.emplace_back("-");
+    }
     if (!format) {
         format = format_of_path(*output_path).value_or(renderer::image_format::png);
     }
-    const input scene_input = load(source.value_or("-"));
-    if (!scene_input.text) {
-        std::cerr << "halfway render: cannot read " << scene_input.name << "\n";
+    std::vector<render_item> items;
+    if (const auto error = plan_outputs(sources, *output_path, *format, items); !error.empty()) {
+        std::cerr << "halfway render: " << error << "\n";
         return exit_usage;
     }
-    const auto parsed = protocol::parse_scene(*scene_input.text, bounds);
-    if (!parsed.value) {
-        std::cerr << protocol::problem_document(parsed.faults)
-                         .dump(2, ' ', false, json::error_handler_t::replace)
-                  << "\n";
-        return exit_invalid;
-    }
-    std::optional<renderer::scene_renderer> scene_renderer;
-    try {
-        scene_renderer.emplace(renderer::gl_context::create(context));
-    } catch (const renderer::context_error& error) {
-        std::cerr << "halfway render: no OpenGL 4.5 context: " << error.what() << "\n";
-        return exit_no_context;
-    }
-    protocol::scene scene = *parsed.value;
-    // "auto" slices and stacks: chosen for this scene, and said on stderr.
-    if (const auto choices = renderer::resolve_auto_tessellation(scene); !choices.empty()) {
-        std::cerr << "halfway render: auto tessellation: " << renderer::describe(choices) << "\n";
-    }
-    const auto rendered =
-        scene_renderer->render(scene, {.float_samples = renderer::wants_float_samples(*format)});
-    if (!rendered.picture) {
-        std::cerr << "halfway render: render failed: " << rendered.error << "\n";
-        return exit_render_failed;
-    }
-    const auto encode_start = std::chrono::steady_clock::now();
-    const auto encoded =
-        renderer::encode(*rendered.picture, *format, parsed.value->output.compression);
-    const double encode_ms = milliseconds_since(encode_start);
-    if (!encoded.error.empty()) {
-        std::cerr << "halfway render: " << encoded.error << "\n";
-        return exit_render_failed;
-    }
-    if (*output_path == "-") {
-        std::cout.write(reinterpret_cast<const char*>(encoded.bytes.data()),
-                        static_cast<std::streamsize>(encoded.bytes.size()));
-        std::cout.flush();
-    } else {
-        std::ofstream file(*output_path, std::ios::binary);
-        file.write(reinterpret_cast<const char*>(encoded.bytes.data()),
-                   static_cast<std::streamsize>(encoded.bytes.size()));
-        if (!file) {
-            std::cerr << "halfway render: cannot write " << *output_path << "\n";
-            return exit_usage;
+    local_renderer here(bounds, context, verbose);
+    int status = 0;
+    for (const auto& item : items) {
+        const input scene_input = load(item.source);
+        int outcome = 0;
+        if (!scene_input.text) {
+            std::cerr << "halfway render: cannot read " << scene_input.name << "\n";
+            outcome = exit_usage;
+        } else {
+            if (items.size() > 1) {
+                std::cerr << "halfway render: " << scene_input.name << " -> " << item.output_path
+                          << "\n";
+            }
+            outcome = server ? render_on_server(*server, server_timeout, item, *scene_input.text,
+                                                *format, verbose)
+                             : here.render(item, *scene_input.text, *format);
+        }
+        status = std::max(status, outcome);
+        // Without a GL context nothing else can render here either.
+        if (outcome == exit_no_context) {
+            break;
         }
     }
-    if (verbose) {
-        const auto& info = scene_renderer->info();
-        std::cerr << "halfway render: " << rendered.picture->width << "x"
-                  << rendered.picture->height << " " << renderer::format_name(*format) << ", "
-                  << encoded.bytes.size() << " bytes; render " << rendered.timings.render_ms
-                  << " ms, read-back " << rendered.timings.readback_ms << " ms, encode "
-                  << encode_ms << " ms; " << info.gl_renderer << " (" << info.device << ")\n";
-    }
-    return 0;
+    return status;
 }
 
 // "--name=N" or "--name N" as a whole number >= minimum; nullopt (and the message) otherwise.
@@ -414,6 +611,11 @@ int main(int argc, char** argv) {
     if (args.empty() || args[0] == "--help" || args[0] == "-h") {
         print_usage(args.empty() ? std::cerr : std::cout);
         return args.empty() ? exit_usage : 0;
+    }
+    if (args[0] == "--version") {
+        // The string halfwayd --version and GET /v1/info report (cmake/halfway_version.cmake).
+        std::cout << "halfway " << HALFWAY_BUILD_VERSION << "\n";
+        return 0;
     }
     const std::string command = args[0];
     args.erase(args.begin());

@@ -74,7 +74,7 @@ app_state::~app_state() {
 }
 
 std::string_view app_state::version() {
-    return HALFWAY_VERSION;
+    return HALFWAY_BUILD_VERSION;
 }
 
 std::string_view app_state::renderer_version() {

@@ -120,6 +120,12 @@ route_table halfway_routes(const std::shared_ptr<app_state>& state) {
          plain(ep::default_scene)},
         {{verb::get, verb::head}, "/metrics", "/metrics", stateful(ep::metrics)},
         {{verb::get, verb::head}, "/v1/openapi.json", "/v1/openapi.json", plain(ep::openapi)},
+        {{verb::get, verb::head},
+         "/errors/{code}",
+         "/errors/{code}",
+         [](const exchange_ptr& exchanged, const route_parameters& parameters) {
+             ep::error_page(exchanged, parameters.id);
+         }},
     };
     // OPTIONS (a CORS preflight) only where an origin may call: otherwise it stays 405.
     preflight_handler preflight;

@@ -2,6 +2,7 @@
 // docs/daemon.md.
 
 #include <halfway/protocol/limits.hpp>
+#include <halfway/server/app_state.hpp>
 #include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/probe.hpp>
@@ -313,6 +314,7 @@ std::vector<option> make_options() {
 void print_usage(std::ostream& out, const std::vector<option>& options) {
     out << "usage: halfwayd [--port N] [--bind ADDR] [--workers N] [--static DIR] [--LIMIT=N]...\n"
            "       halfwayd --routes    print the route table as JSON and exit\n"
+           "       halfwayd --version   print the version (as GET /v1/info reports it) and exit\n"
            "       halfwayd --probe URL [--probe-timeout-ms N]\n"
            "                            GET URL: exit 0 on a 2xx answer, 1 otherwise (a\n"
            "                            container HEALTHCHECK without curl; docs/scaling.md)\n"
@@ -341,6 +343,11 @@ int main(int argc, char** argv) {
             return arg == "--probe" || arg.rfind("--probe=", 0) == 0;
         })) {
         return server::probe_command(args, std::cout, std::cerr);
+    }
+    // Before the environment is read: a bad HALFWAY_* setting does not hide the version.
+    if (std::find(args.begin(), args.end(), "--version") != args.end()) {
+        std::cout << "halfwayd " << server::app_state::version() << "\n";
+        return server::exit_ok;
     }
     const auto options = make_options();
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());

@@ -1,17 +1,24 @@
 #!/usr/bin/env python3
-"""The `halfway validate` command as a person at a shell uses it.
+"""The `halfway` command as a person at a shell uses it: validate, render (offline, several
+scenes into a folder, and through a running daemon with --server), --version.
 
-usage: check_cli.py PATH_TO_HALFWAY
-Prints 'cli: N passed, M failed' and exits non-zero on any failure.
+usage: check_cli.py PATH_TO_HALFWAY [PATH_TO_HALFWAYD]
+With PATH_TO_HALFWAYD, the daemon (on a free loopback port) serves the --server checks and its
+--version is compared with the tool's. Prints 'cli: N passed, M failed' and exits non-zero on
+any failure.
 """
 import json
 import re
+import socket
 import subprocess
 import sys
 import tempfile
+import threading
+import urllib.request
 from pathlib import Path
 
 halfway = sys.argv[1]
+halfwayd = sys.argv[2] if len(sys.argv) > 2 else None
 passed = failed = 0
 
 
@@ -135,6 +142,111 @@ with tempfile.TemporaryDirectory() as tmp:
           "99" in r.stderr, r.stderr)
     r = run("render", "--default")
     check("render without -o is a usage error", r.returncode == 2, r.stderr)
+
+# Several scenes: one folder, one image per scene named after its file, every scene tried.
+with tempfile.TemporaryDirectory() as tmp:
+    scenes = Path(tmp) / "scenes"
+    scenes.mkdir()
+    (scenes / "small.json").write_text('{"image": {"width": 16, "height": 8}, "objects": []}')
+    (scenes / "broken.json").write_text('{"objects": [], "lihgts": []}')
+    folder = Path(tmp) / "out"
+    r = run("render", "--default", str(scenes / "small.json"), "-o", str(folder))
+    check("several scenes exit 0", r.returncode == 0, r.stderr)
+    check("several scenes: NAME.png each in the folder -o makes",
+          sorted(p.name for p in folder.iterdir()) == ["default.png", "small.png"]
+          if folder.is_dir() else False, r.stderr)
+    check("several scenes: the default one is the default scene",
+          (folder / "default.png").read_bytes() == data if folder.is_dir() else False)
+    r = run("render", str(scenes / "small.json"), str(scenes / "broken.json"), "--format", "tiff",
+            "-o", str(folder))
+    check("several scenes with an invalid one exit 1, the others rendered",
+          r.returncode == 1 and (folder / "small.tiff").exists()
+          and not (folder / "broken.tiff").exists(), r.stderr)
+    check("the invalid one's problem suggests the nearest field",
+          'did you mean \\"lights\\"?' in r.stderr, r.stderr)
+    other = Path(tmp) / "other"
+    other.mkdir()
+    (other / "small.json").write_text('{"objects": []}')
+    r = run("render", str(scenes / "small.json"), str(other / "small.json"), "-o", str(folder))
+    check("two scenes with one output name are a usage error",
+          r.returncode == 2 and "small.png" in r.stderr, r.stderr)
+    r = run("render", "--default", str(scenes / "small.json"), "-o", "-")
+    check("several scenes to standard output are a usage error", r.returncode == 2, r.stderr)
+
+# --version: the tool's, the daemon's and /v1/info's are one string.
+r = run("--version")
+version = re.fullmatch(r"halfway (\d+\.\d+\.\d+(?:\+[0-9A-Za-z.-]+)?)\n", r.stdout)
+check("halfway --version", r.returncode == 0 and version is not None, r.stdout + r.stderr)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+if halfwayd:
+    r = subprocess.run([halfwayd, "--version"], capture_output=True, text=True, timeout=30)
+    check("halfwayd --version is the tool's version", version is not None and
+          r.returncode == 0 and r.stdout == f"halfwayd {version.group(1)}\n", r.stdout + r.stderr)
+    daemon = subprocess.Popen([halfwayd, "--port", "0", "--workers", "1"],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        first = [""]
+        reader = threading.Thread(target=lambda: first.__setitem__(0, daemon.stdout.readline()),
+                                  daemon=True)
+        reader.start()
+        reader.join(60)
+        announced = re.fullmatch(r"listening on (http://127\.0\.0\.1:\d+)\n", first[0])
+        check("halfwayd announces its port", announced is not None, first[0])
+        url = announced.group(1) if announced else "http://127.0.0.1:9"
+        with urllib.request.urlopen(url + "/v1/info", timeout=30) as answer:
+            info = json.loads(answer.read())
+        check("/v1/info reports the --version string",
+              version is not None and info.get("version") == version.group(1), info.get("version"))
+        with tempfile.TemporaryDirectory() as tmp:
+            served = Path(tmp) / "served.png"
+            r = run("render", "--default", "--server", url, "-o", str(served))
+            check("render --server exits 0", r.returncode == 0, r.stderr)
+            check("render --server gives the offline render's bytes",
+                  served.exists() and served.read_bytes() == data, r.stderr)
+            r = run("render", "--default", "--server", url + "/", "--format", "exr", "-o",
+                    str(Path(tmp) / "served.exr"))
+            check("render --server asks for the format (EXR)", r.returncode == 0 and
+                  (Path(tmp) / "served.exr").read_bytes()[:4] == b"\x76\x2f\x31\x01", r.stderr)
+            bad = Path(tmp) / "bad.json"
+            bad.write_text('{"objects": [], "lihgts": []}')
+            small = Path(tmp) / "small.json"
+            small.write_text('{"image": {"width": 16, "height": 8}, "objects": []}')
+            folder = Path(tmp) / "out"
+            r = run("render", str(small), str(bad), "--server", url, "-o", str(folder))
+            problem_text = r.stderr[r.stderr.find("{"):]
+            try:
+                problem = json.loads(problem_text)
+            except json.JSONDecodeError:
+                problem = {}
+            check("render --server: the daemon's problem document, exit 1, the other rendered",
+                  r.returncode == 1 and problem.get("pointer") == "/lihgts"
+                  and "lights" in problem.get("detail", "") and (folder / "small.png").exists()
+                  and not (folder / "bad.png").exists(), r.stderr)
+            r = run("render", "--default", "--server", url, "--max-width=64", "-o", str(served))
+            check("render --server with a limit flag is a usage error", r.returncode == 2
+                  and "daemon's limits" in r.stderr, r.stderr)
+            r = run("render", "--default", "--server", "https://127.0.0.1:1", "-o", str(served))
+            check("render --server with an https URL is a usage error",
+                  r.returncode == 2 and "http://" in r.stderr, r.stderr)
+            closed = free_port()
+            r = run("render", "--default", "--server", f"http://127.0.0.1:{closed}", "-o",
+                    str(Path(tmp) / "never.png"))
+            check("render --server to a closed port exits 2 and says so", r.returncode == 2
+                  and "connect" in r.stderr and not (Path(tmp) / "never.png").exists(), r.stderr)
+    finally:
+        daemon.terminate()
+        try:
+            daemon.wait(30)
+        except subprocess.TimeoutExpired:
+            daemon.kill()
+            daemon.wait()
 
 print(f"cli: {passed} passed, {failed} failed")
 sys.exit(1 if failed else 0)

@@ -492,7 +492,7 @@ def check_openapi(daemon, default_scene):
     job_id = post_job(daemon, default_scene)[2].get("id", "0" * 32)
     wait_for_job(daemon, job_id)
     for path, operations in paths.items():
-        concrete = path.replace("{id}", job_id)
+        concrete = path.replace("{id}", job_id).replace("{code}", "unknown_field")
         methods = {method.upper() for method in operations}
         status, headers, _ = daemon.request("PATCH", concrete)
         allow = {m.strip() for m in headers.get("allow", "").split(",") if m.strip()}
@@ -594,6 +594,22 @@ def check_basics(daemon, halfway, default_scene, scratch):
     document = problem(*daemon.render('{"objects": [], "colour": 1}'), 400, "unknown_field",
                        "unknown field")
     check(document.get("pointer") == "/colour", "unknown field pointer", document.get("pointer"))
+    check("did you mean" not in document.get("detail", ""),
+          "unknown field: no suggestion for a name near no field", document.get("detail"))
+    document = problem(*daemon.render('{"objects": [], "lihgts": []}'), 400, "unknown_field",
+                       "misspelt field")
+    check('did you mean "lights"?' in document.get("detail", ""),
+          "unknown field: detail suggests the nearest field", document.get("detail"))
+    # The problem's type resolves on the daemon: its code's page.
+    status, headers, body = daemon.request("GET", document.get("type", "/errors/?"))
+    check(status == 200 and headers.get("content-type") == "text/html; charset=utf-8"
+          and b"<code>unknown_field</code>" in body and b"HTTP status: <strong>400" in body,
+          "problem type /errors/unknown_field: 200 HTML page", (status, body[:120]))
+    status, headers, body = daemon.request("GET", "/errors/too_large",
+                                           headers={"Accept": "text/markdown"})
+    check(status == 200 and headers.get("content-type") == "text/markdown; charset=utf-8"
+          and body.startswith(b"# Too large"), "/errors/too_large as Markdown", (status, body[:60]))
+    problem(*daemon.request("GET", "/errors/no_such_code"), 404, "not_found", "unknown code page")
     problem(*daemon.render('{"objects": ['), 400, "invalid_json", "truncated JSON")
     problem(*daemon.render(scene_with(9000, 16)), 413, "too_large", "width over max_width")
 

@@ -51,6 +51,9 @@ void metrics(const state_ptr& state, const exchange_ptr& request);
 void openapi(const exchange_ptr& request);
 void scene_schema(const exchange_ptr& request);
 void default_scene(const exchange_ptr& request);
+// GET/HEAD /errors/{code}: the page of a problem's type URI (error_pages.hpp), 404 for an
+// unknown code.
+void error_page(const exchange_ptr& request, std::string_view code);
 
 // static_endpoint.cpp: a file of --static for GET and HEAD, else 404. Labels the request.
 void static_file_or_not_found(const state_ptr& state, const exchange_ptr& request);

@@ -2,6 +2,9 @@
 #include "endpoints.hpp"
 
 #include <halfway/protocol/parse.hpp>
+#include <halfway/server/error_pages.hpp>
+#include <halfway/server/http_problem.hpp>
+#include <halfway/server/openapi_document.hpp>
 #include <halfway/server/responses.hpp>
 
 namespace halfway::server::endpoints {
@@ -94,7 +97,7 @@ void metrics(const state_ptr& state, const exchange_ptr& request) {
 }
 
 void openapi(const exchange_ptr& request) {
-    request->respond(text_response(openapi_json(), "application/json", request->version()));
+    request->respond(text_response(bundled_openapi_json(), "application/json", request->version()));
 }
 
 void scene_schema(const exchange_ptr& request) {
@@ -105,6 +108,23 @@ void scene_schema(const exchange_ptr& request) {
 void default_scene(const exchange_ptr& request) {
     request->respond(
         text_response(protocol::default_scene_json(), "application/json", request->version()));
+}
+
+void error_page(const exchange_ptr& request, std::string_view code) {
+    const auto known = protocol::error_code_from_name(code);
+    if (!known) {
+        request->respond(problem_response(protocol::error_code::not_found,
+                                          "no error code " + std::string(code) +
+                                              " (docs/protocol.md section 5 lists them)",
+                                          request->version()));
+        return;
+    }
+    const auto format = negotiate_error_page(request->message()[http::field::accept]);
+    auto answer = text_response(server::error_page(protocol::describe(*known), format),
+                                media_type(format), request->version());
+    // The representation depends on Accept (HTML or Markdown), so a cache must key on it.
+    answer.set(http::field::vary, "Accept");
+    request->respond(std::move(answer));
 }
 
 } // namespace halfway::server::endpoints

@@ -6,10 +6,12 @@ halfway_add_gtest(server_test TIER unit
     SOURCES
         canary_check_test.cpp
         cors_test.cpp
+        error_pages_test.cpp
         http_negotiation_test.cpp
         job_queue_test.cpp
         job_store_test.cpp
         job_ticket_test.cpp
+        openapi_document_test.cpp
         probe_url_test.cpp
         redis_jobs_test.cpp
         render_flights_test.cpp

@@ -3,6 +3,7 @@
 
 #include "embedded.hpp"
 
+#include <halfway/protocol/error_code.hpp>
 #include <halfway/server/halfway_routes.hpp>
 #include <halfway/server/route_table.hpp>
 
@@ -116,6 +117,33 @@ TEST(RouteTable, UnknownPathsAre404WithoutStatic) {
     table.dispatch(jobs_tail.request_for(http::verb::get, "/v1/jobs/a/b"));
     ASSERT_TRUE(jobs_tail.on->answer);
     EXPECT_EQ(jobs_tail.on->answer->result(), http::status::not_found);
+}
+
+TEST(RouteTable, EveryProblemTypeResolvesToItsPage) {
+    auto state = std::make_shared<app_state>(server_config{});
+    const auto table = halfway_routes(state);
+    for (const auto& info : protocol::all_error_codes()) {
+        probe page;
+        table.dispatch(page.request_for(http::verb::get, "/errors/" + std::string(info.name)));
+        ASSERT_TRUE(page.on->answer) << info.name;
+        EXPECT_EQ(page.on->answer->result(), http::status::ok) << info.name;
+        EXPECT_EQ((*page.on->answer)[http::field::content_type], "text/html; charset=utf-8");
+        EXPECT_NE(page.on->answer->body().find(std::string(info.name)), std::string::npos);
+        EXPECT_EQ(page.on->route, "/errors/{code}");
+    }
+    probe markdown;
+    markdown.message = http_request{http::verb::get, "/errors/too_large", 11};
+    markdown.message.set(http::field::accept, "text/markdown");
+    table.dispatch(std::make_shared<const exchange>(markdown.on, 1, markdown.message, "id",
+                                                    std::chrono::steady_clock::now()));
+    ASSERT_TRUE(markdown.on->answer);
+    EXPECT_EQ((*markdown.on->answer)[http::field::content_type], "text/markdown; charset=utf-8");
+    EXPECT_EQ((*markdown.on->answer)[http::field::vary], "Accept");
+    probe unknown;
+    table.dispatch(unknown.request_for(http::verb::get, "/errors/no_such_code"));
+    ASSERT_TRUE(unknown.on->answer);
+    EXPECT_EQ(unknown.on->answer->result(), http::status::not_found);
+    EXPECT_EQ((*unknown.on->answer)[http::field::content_type], "application/problem+json");
 }
 
 TEST(RouteTable, IsExactlyWhatTheOpenApiDocumentDescribes) {

@@ -35,6 +35,10 @@ struct error_code_info {
     std::string_view name;  // the wire spelling: "invalid_value"
     std::string_view title; // RFC 9457 "title": "Invalid value"
     int http_status;
+    // What the code means and what a client does about it: the page GET /errors/{name} serves
+    // (the problem's "type" URI), one or two sentences each.
+    std::string_view meaning;
+    std::string_view remedy;
 };
 
 const error_code_info& describe(error_code code);

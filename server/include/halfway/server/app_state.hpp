@@ -67,8 +67,10 @@ public:
     // /v1/jobs jobs not yet ended. The drain waits for 0.
     std::atomic<std::size_t> renders_in_flight{0};
 
-    // The daemon's version, and the renderer version that goes into every ETag: a change to
-    // what the renderer draws must change it.
+    // The daemon's version (the project version and git describe at configure time,
+    // cmake/halfway_version.cmake; --version prints it), and the renderer version that goes
+    // into every ETag (the project version alone): a change to what the renderer draws must
+    // change it.
     static std::string_view version();
     static std::string_view renderer_version();
 

@@ -4,6 +4,8 @@
 // container's HEALTHCHECK (or a Kubernetes exec probe) needs no curl in the image
 // (docs/scaling.md).
 
+#include <halfway/server/http_client.hpp>
+
 #include <chrono>
 #include <cstdint>
 #include <optional>
@@ -14,17 +16,11 @@
 
 namespace halfway::server {
 
-// The parts of an http:// URL the probe needs. Only plain HTTP: the probe talks to the daemon
-// on the same host or pod, never through TLS.
-struct probe_target {
-    std::string host; // a name or an address; an IPv6 literal without its brackets
-    std::uint16_t port = 80;
-    std::string target = "/"; // path and query, as sent in the request line
-};
+// The probe's URL: plain HTTP only, it talks to the daemon on the same host or pod.
+using probe_target = http_url;
 
-// `http://HOST[:PORT][/PATH]`, HOST a name, an IPv4 address or `[IPv6]`. Anything else
-// (another scheme, user info, a fragment, an empty host, a port outside 1..65535, a control
-// character or space) is nullopt, with the reason in `error`.
+// parse_http_url (http_client.hpp): `http://HOST[:PORT][/PATH]`, anything else nullopt with the
+// reason in `error`.
 std::optional<probe_target> parse_probe_url(std::string_view url, std::string& error);
 
 inline constexpr std::chrono::milliseconds default_probe_timeout{2000};
