@@ -512,6 +512,18 @@ struct error_model {
         return rms_to_max * reference_error * std::pow(h / reference_spacing, order);
     }
 
+    // The largest spacing that meets a budget of `max_error` levels, and no coarser than the
+    // silhouette (and a discontinuity's smear, when it alone would break the budget) allow.
+    double wanted_spacing(double max_error) const {
+        double wanted =
+            reference_spacing * std::pow(max_error / std::max(reference_error, 1e-12), 1 / order);
+        wanted = std::min(wanted, sagitta_spacing);
+        if (discontinuity_error > max_error) {
+            wanted = std::min(wanted, discontinuity_spacing);
+        }
+        return wanted;
+    }
+
     // What a tessellation is chosen by: the shading error, or 255 where the silhouette itself
     // moves by more than max_sagitta_px.
     double predict(double h) const {
@@ -604,15 +616,7 @@ tessellation_choice choose(const protocol::scene& scene, std::size_t index, cons
                            const protocol::automatic_tessellation& budget,
                            const error_model& model) {
     const auto& object = scene.objects[index];
-    // The largest spacing that meets the budget, and no coarser than the silhouette (and
-    // a discontinuity's smear, when it alone would break the budget) allow.
-    double wanted =
-        model.reference_spacing *
-        std::pow(budget.max_error / std::max(model.reference_error, 1e-12), 1 / model.order);
-    wanted = std::min(wanted, model.sagitta_spacing);
-    if (model.discontinuity_error > budget.max_error) {
-        wanted = std::min(wanted, model.discontinuity_spacing);
-    }
+    const double wanted = model.wanted_spacing(budget.max_error);
     const double reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
     const double refine = std::max(1.0 / 8, reference_spacing / wanted);
     // Never past the worst case the parser checked the limits against; a fixed count is that
@@ -642,13 +646,7 @@ tessellation_choice choose_teapot(const protocol::scene& scene, std::size_t inde
                                   const protocol::automatic_tessellation& budget,
                                   const error_model& model) {
     const auto& object = scene.objects[index];
-    double wanted =
-        model.reference_spacing *
-        std::pow(budget.max_error / std::max(model.reference_error, 1e-12), 1 / model.order);
-    wanted = std::min(wanted, model.sagitta_spacing);
-    if (model.discontinuity_error > budget.max_error) {
-        wanted = std::min(wanted, model.discontinuity_spacing);
-    }
+    const double wanted = model.wanted_spacing(budget.max_error);
     const double ideal = std::ceil(1 / std::max(wanted, 1e-9));
     const std::uint32_t subdivisions = std::clamp<std::uint32_t>(
         std::uint32_t(std::min(ideal, 1e9)), protocol::teapot::min_subdivisions,
@@ -699,8 +697,9 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
         std::visit(
             [&](const auto& shape) {
                 using shape_type = std::decay_t<decltype(shape)>;
+                constexpr bool is_teapot = std::is_same_v<shape_type, protocol::teapot>;
                 if constexpr (std::is_same_v<shape_type, protocol::sphere> ||
-                              std::is_same_v<shape_type, protocol::torus>) {
+                              std::is_same_v<shape_type, protocol::torus> || is_teapot) {
                     const auto* budget = protocol::automatic_of(shape);
                     if (budget == nullptr && !predict) {
                         return;
@@ -711,33 +710,22 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                     std::uint32_t slices = 0;
                     std::uint32_t stacks = 0;
                     if (budget != nullptr) {
-                        out.choices.push_back(choose(scene, index, shape, *budget, model));
+                        if constexpr (is_teapot) {
+                            out.choices.push_back(
+                                choose_teapot(scene, index, shape, *budget, model));
+                        } else {
+                            out.choices.push_back(choose(scene, index, shape, *budget, model));
+                        }
                         slices = out.choices.back().slices;
                         stacks = out.choices.back().stacks;
+                    } else if constexpr (is_teapot) {
+                        slices = stacks = *shape.subdivisions.fixed();
                     } else {
                         slices = *shape.slices.fixed();
                         stacks = *shape.stacks.fixed();
                     }
                     if (predict) {
                         const double h = spacing(object.shape, slices, stacks);
-                        frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
-                        frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
-                    }
-                } else if constexpr (std::is_same_v<shape_type, protocol::teapot>) {
-                    const auto* budget = protocol::automatic_of(shape);
-                    if (budget == nullptr && !predict) {
-                        return;
-                    }
-                    const error_model model = model_of(scene, object, predict);
-                    std::uint32_t subdivisions = 0;
-                    if (budget != nullptr) {
-                        out.choices.push_back(choose_teapot(scene, index, shape, *budget, model));
-                        subdivisions = out.choices.back().slices;
-                    } else {
-                        subdivisions = *shape.subdivisions.fixed();
-                    }
-                    if (predict) {
-                        const double h = spacing(object.shape, subdivisions, subdivisions);
                         frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
                         frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
                     }
