@@ -534,6 +534,22 @@ struct error_model {
     }
 };
 
+// The model from two measured grids, the finer at `fine_spacing`: its error with the margin,
+// the order from their ratio (about 2 where a highlight's curvature dominates, 1 where a kink,
+// the clamp or the terminator, does; clamped to [1, 2], the range the sweep shows), the worst
+// discontinuity smear, and the RMS's shape.
+void set_measured(error_model& model, const grid_error& coarse, const grid_error& fine,
+                  double fine_spacing) {
+    model.reference_spacing = fine_spacing;
+    model.reference_error = safety_margin * fine.smooth;
+    model.order =
+        fine.smooth > 0 && coarse.smooth > 0
+            ? std::clamp(std::log2(coarse.smooth / fine.smooth), vertex_order, fragment_order)
+            : vertex_order;
+    model.discontinuity_error = safety_margin * std::max(coarse.straddling, fine.straddling);
+    model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
+}
+
 // `with_rms`: also the RMS's shape (it costs a grid's sampling under fragment shading).
 error_model model_of(const protocol::scene& scene, const protocol::object& object,
                      bool with_rms = false) {
@@ -548,40 +564,26 @@ error_model model_of(const protocol::scene& scene, const protocol::object& objec
         constexpr std::uint32_t n = teapot_reference_subdivisions;
         const auto coarse = sampled_error(scene, object, n, n);
         const auto fine = sampled_error(scene, object, 2 * n, 2 * n);
-        model.reference_spacing = spacing(object.shape, 2 * n, 2 * n);
-        model.reference_error = safety_margin * fine.smooth;
-        model.order =
-            fine.smooth > 0 && coarse.smooth > 0
-                ? std::clamp(std::log2(coarse.smooth / fine.smooth), vertex_order, fragment_order)
-                : vertex_order;
+        set_measured(model, coarse, fine, spacing(object.shape, 2 * n, 2 * n));
         model.sagitta_spacing =
             model.reference_spacing * std::sqrt(max_sagitta_px / std::max(fine.sagitta_px, 1e-300));
         if (scene.shading == protocol::shading_mode::vertex) {
             const double longest_edge_px =
                 std::numbers::pi * radius_px / teapot::newell_bounding_radius();
-            model.discontinuity_error =
-                safety_margin * std::max(coarse.straddling, fine.straddling);
             model.discontinuity_spacing = max_straddling_cell_px / longest_edge_px;
+        } else {
+            model.discontinuity_error = 0; // fragment shading keeps a step sharp
         }
-        model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
         return model;
     }
     model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
     if (scene.shading == protocol::shading_mode::vertex) {
-        // Measured on two grids, the order from their ratio: about 2 where a highlight's
-        // curvature dominates, 1 where a kink (the clamp, the terminator) does; clamped to
-        // [1, 2], the range the sweep shows.
+        // Measured on two grids (set_measured).
         const auto coarse = sampled_error(scene, object, reference_slices, reference_stacks);
         const auto fine = sampled_error(scene, object, 2 * reference_slices, 2 * reference_stacks);
-        model.reference_spacing = spacing(object.shape, 2 * reference_slices, 2 * reference_stacks);
-        model.reference_error = safety_margin * fine.smooth;
-        model.order =
-            fine.smooth > 0 && coarse.smooth > 0
-                ? std::clamp(std::log2(coarse.smooth / fine.smooth), vertex_order, fragment_order)
-                : vertex_order;
-        model.discontinuity_error = safety_margin * std::max(coarse.straddling, fine.straddling);
+        set_measured(model, coarse, fine,
+                     spacing(object.shape, 2 * reference_slices, 2 * reference_stacks));
         model.discontinuity_spacing = max_straddling_cell_px / radius_px;
-        model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
         return model;
     }
     model.reference_spacing = spacing(object.shape, reference_slices, reference_stacks);
