@@ -19,7 +19,21 @@
 #include <thread>
 #include <vector>
 
+#if defined(__SANITIZE_ADDRESS__)
+#define HALFWAY_UNDER_ADDRESS_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define HALFWAY_UNDER_ADDRESS_SANITIZER 1
+#endif
+#endif
+
 namespace {
+
+#ifdef HALFWAY_UNDER_ADDRESS_SANITIZER
+constexpr bool under_address_sanitizer = true;
+#else
+constexpr bool under_address_sanitizer = false;
+#endif
 
 namespace png = halfway::renderer::png;
 namespace renderer = halfway::renderer;
@@ -128,7 +142,7 @@ std::vector<std::uint8_t> decode_with_openimageio(const std::vector<unsigned cha
 
 // Both decoders give exactly the image; the chunks are IHDR, oFFs, IDAT..., IEND.
 void expect_round_trip(const std::vector<unsigned char>& file, const test_image& image,
-                       const std::string& what) {
+                       const std::string& what, bool with_openimageio = true) {
     SCOPED_TRACE(image.name + ", " + what);
     const auto decoded = decode_png(file);
     ASSERT_EQ(decoded.error, "");
@@ -143,8 +157,10 @@ void expect_round_trip(const std::vector<unsigned char>& file, const test_image&
         EXPECT_EQ(decoded.chunk_types[i], "IDAT");
     }
     EXPECT_EQ(decoded.chunk_types.back(), "IEND");
-    EXPECT_TRUE(decode_with_openimageio(file, image.channels) == image.samples)
-        << "the OpenImageIO decode differs";
+    if (with_openimageio) {
+        EXPECT_TRUE(decode_with_openimageio(file, image.channels) == image.samples)
+            << "the OpenImageIO decode differs";
+    }
 }
 
 std::vector<png::options> every_option() {
@@ -169,13 +185,20 @@ std::string describe(const png::options& o) {
 }
 
 TEST(PngWriter, EveryEngineAndFilterDecodesToTheSourcePixels) {
+    // Under AddressSanitizer, OpenImageIO's reader (uninstrumented, its every delete[] poisoned
+    // by the sanitizer's allocator) made this test take 674 s on a busy two-core machine; there it
+    // decodes one encoding in eight (eight is prime to the 21 options, so each of them is among
+    // those decoded), while the zlib decode checks every option. The plain build decodes every
+    // option with both.
     const auto options = every_option();
+    std::size_t encoded = 0;
     for (const auto& image : images()) {
         for (const auto& o : options) {
             const auto out =
                 png::encode(image.samples.data(), image.width, image.height, image.channels, o);
             ASSERT_EQ(out.error, "") << describe(o);
-            expect_round_trip(out.bytes, image, describe(o));
+            expect_round_trip(out.bytes, image, describe(o),
+                              !under_address_sanitizer || encoded++ % 8 == 0);
         }
     }
 }
