@@ -18,3 +18,7 @@ if(GIT_FOUND AND EXISTS "${PROJECT_SOURCE_DIR}/.git")
     endif()
 endif()
 message(STATUS "halfway version ${HALFWAY_BUILD_VERSION}")
+# Into one generated source of halfway_protocol (protocol/build_version.hpp), not a definition on
+# every target's command line: a new description recompiles that file alone.
+configure_file("${CMAKE_CURRENT_LIST_DIR}/build_version.cpp.in"
+               "${PROJECT_BINARY_DIR}/generated/build_version.cpp" @ONLY)

@@ -15,6 +15,7 @@ add_library(halfway_protocol
     src/sax_dom_builder.cpp
     src/sha256.cpp
     src/transform.cpp
+    ${PROJECT_BINARY_DIR}/generated/build_version.cpp
 )
 add_library(halfway::protocol ALIAS halfway_protocol)
 target_include_directories(halfway_protocol PUBLIC include PRIVATE src)

@@ -58,8 +58,7 @@ target_link_libraries(halfway_server PUBLIC halfway::renderer halfway::http_clie
                                             Threads::Threads
                                      PRIVATE PkgConfig::hiredis)
 target_compile_definitions(halfway_server PUBLIC BOOST_ASIO_NO_DEPRECATED
-                                          PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}"
-                                                  HALFWAY_BUILD_VERSION="${HALFWAY_BUILD_VERSION}")
+                                          PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
 halfway_target_defaults(halfway_server)
 # The OpenAPI 3.1 description; /v1/openapi.json serves it with the scene schema bundled in
 # (openapi_document.cpp). route_table_test holds it to the routes.

@@ -3,8 +3,6 @@ add_executable(halfway halfway_main.cpp)
 # --server URL renders through a daemon with the client library of server/ (the only code that
 # knows sockets); the daemon itself is not linked.
 target_link_libraries(halfway PRIVATE halfway::protocol halfway::renderer halfway::http_client)
-# The string `halfwayd --version` and GET /v1/info report too (cmake/halfway_version.cmake).
-target_compile_definitions(halfway PRIVATE HALFWAY_BUILD_VERSION="${HALFWAY_BUILD_VERSION}")
 halfway_target_defaults(halfway)
 
 # What EGL display and GL driver gl_context picks on this machine, as JSON (for GPU machines).

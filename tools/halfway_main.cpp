@@ -17,6 +17,7 @@
 // render or the encoding failed.
 // With several scenes each is tried and the status is the largest of theirs.
 
+#include <halfway/protocol/build_version.hpp>
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
@@ -360,7 +361,7 @@ int render_on_server(const halfway::server::http_url& server, std::chrono::milli
         .target = under_prefix(server.target, "/v1/render"),
         .headers = {{"Content-Type", "application/json"},
                     {"Accept", std::string(renderer::media_type(format))},
-                    {"User-Agent", std::string("halfway/") + HALFWAY_BUILD_VERSION}},
+                    {"User-Agent", "halfway/" + std::string(protocol::build_version())}},
         .body = text};
     // The daemon's limits bound the image it answers with; the tool adds none of its own.
     const auto reply = halfway::server::call_http(server, request, timeout,
@@ -614,7 +615,7 @@ int main(int argc, char** argv) {
     }
     if (args[0] == "--version") {
         // The string halfwayd --version and GET /v1/info report (cmake/halfway_version.cmake).
-        std::cout << "halfway " << HALFWAY_BUILD_VERSION << "\n";
+        std::cout << "halfway " << protocol::build_version() << "\n";
         return 0;
     }
     const std::string command = args[0];

@@ -1,3 +1,4 @@
+#include <halfway/protocol/build_version.hpp>
 #include <halfway/server/app_state.hpp>
 #include <halfway/server/local_job_service.hpp>
 #include <halfway/server/redis_job_service.hpp>
@@ -74,7 +75,7 @@ app_state::~app_state() {
 }
 
 std::string_view app_state::version() {
-    return HALFWAY_BUILD_VERSION;
+    return protocol::build_version();
 }
 
 std::string_view app_state::renderer_version() {
