@@ -149,8 +149,8 @@ TEST(TessellationCount, TheTeapotsSubdivisions) {
 
     limits bounds;
     bounds.max_tessellation = 40000;
-    const auto automatic = parse_valid(
-        with_mesh(R"({"teapot": {"subdivisions": "auto", "max_error": 0.5}})"), bounds);
+    const auto automatic =
+        parse_valid(with_mesh(R"({"teapot": {"subdivisions": "auto", "max_error": 0.5}})"), bounds);
     const auto& pot = first_shape<teapot>(automatic);
     ASSERT_NE(automatic_of(pot), nullptr);
     EXPECT_EQ(automatic_of(pot)->max_error, 0.5);
