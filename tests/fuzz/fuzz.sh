@@ -25,7 +25,11 @@ if [ "${1:-}" = --build ]; then
 fi
 seconds=${1:-60}
 shift || true
-all_targets=(parse_scene mesh_spans http_headers http_session model_import)
+# model_import is fuzzed only when named: Assimp's readers, run in-process there, leak on some
+# malformed STL (tests/fuzz/lsan.supp) and spend past -timeout on some PLY, which `halfway
+# import` contains by reading every model in a child under rlimits (docs/import.md); its corpus
+# is still replayed in every build (fuzz_model_import, unit tier).
+all_targets=(parse_scene mesh_spans http_headers http_session)
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
     targets=("${all_targets[@]}")
@@ -63,6 +67,7 @@ dictionary_of() {
     parse_scene | mesh_spans) echo tests/fuzz/scene.dict ;;
     http_headers) echo tests/fuzz/http_headers.dict ;;
     http_session) echo tests/fuzz/http_session.dict ;;
+    model_import) echo tests/fuzz/model_import.dict ;;
     esac
 }
 seeds_of() {
@@ -78,6 +83,9 @@ max_len_of() {
     esac
 }
 
+# Leaks inside libraries we do not build, each listed with its reason (tests/fuzz/lsan.supp).
+export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
+
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 summary=()
@@ -87,10 +95,12 @@ for target in "${targets[@]}"; do
     artifacts=$build/artifacts/$target
     mkdir -p "$artifacts" "$work/$target"
     cp "$corpus"/* "$work/$target"/
+    dictionary=()
+    [ -z "$(dictionary_of "$target")" ] || dictionary=(-dict="$(dictionary_of "$target")")
     # shellcheck disable=SC2046 # the seed folders are words
     set +e
     "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -timeout=25 \
-        -max_len="$(max_len_of "$target")" -dict="$(dictionary_of "$target")" \
+        -max_len="$(max_len_of "$target")" "${dictionary[@]}" \
         -artifact_prefix="$artifacts/" -print_final_stats=1 \
         "$work/$target" $(seeds_of "$target") >"$work/$target.log" 2>&1
     status=$?
