@@ -16,8 +16,10 @@ import struct
 import subprocess
 import sys
 import tempfile
-import zlib
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+from check_examples import read_png as decode_png  # noqa: E402
 
 halfway = sys.argv[1]
 passed = failed = 0
@@ -60,39 +62,10 @@ def valid(path):
 
 
 def read_png(data):
-    """(width, height, rows of RGBA tuples) of the 8-bit RGBA PNG halfway writes."""
-    position, header, compressed = 8, None, b""
-    while position < len(data):
-        length, kind = struct.unpack(">I4s", data[position:position + 8])
-        body = data[position + 8:position + 8 + length]
-        position += 12 + length
-        if kind == b"IHDR":
-            header = struct.unpack(">IIBBBBB", body)
-        elif kind == b"IDAT":
-            compressed += body
-    width, height, depth, colour_type = header[:4]
-    assert depth == 8 and colour_type == 6, header
-    raw, stride, rows, previous = zlib.decompress(compressed), width * 4, [], bytes(width * 4)
-    for y in range(height):
-        start = y * (stride + 1)
-        kind, row = raw[start], bytearray(raw[start + 1:start + 1 + stride])
-        for i in range(stride):
-            left = row[i - 4] if i >= 4 else 0
-            up, upper_left = previous[i], previous[i - 4] if i >= 4 else 0
-            if kind == 1:
-                row[i] = (row[i] + left) & 0xFF
-            elif kind == 2:
-                row[i] = (row[i] + up) & 0xFF
-            elif kind == 3:
-                row[i] = (row[i] + (left + up) // 2) & 0xFF
-            elif kind == 4:
-                p = left + up - upper_left
-                pa, pb, pc = abs(p - left), abs(p - up), abs(p - upper_left)
-                row[i] = (row[i] + (left if pa <= pb and pa <= pc else up if pb <= pc
-                                    else upper_left)) & 0xFF
-        rows.append([tuple(row[x * 4:x * 4 + 4]) for x in range(width)])
-        previous = bytes(row)
-    return width, height, rows
+    """(width, height, rows of RGBA tuples): the examples test's PNG decoder, by row and pixel."""
+    width, height, pixels = decode_png(data)
+    return width, height, [[tuple(pixels[(y * width + x) * 4:(y * width + x) * 4 + 4])
+                            for x in range(width)] for y in range(height)]
 
 
 CUBE_OBJ = """mtllib cube.mtl
