@@ -34,6 +34,7 @@ add_library(halfway_server
     src/local_job_service.cpp
     src/logger.cpp
     src/metrics.cpp
+    src/model_import_process.cpp
     src/openapi_document.cpp
     src/probe.cpp
     src/redis_client.cpp

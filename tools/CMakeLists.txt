@@ -19,3 +19,10 @@ target_link_libraries(halfway_import PUBLIC nlohmann_json::nlohmann_json PRIVATE
                                                                                 glm::glm)
 halfway_target_defaults(halfway_import)
 target_link_libraries(halfway PRIVATE halfway_import)
+
+# What halfwayd runs for each model body of POST /v1/meshes (docs/import.md, "As a mesh
+# upload"): the model on stdin, one explicit mesh as JSON on stdout, under the resource bounds
+# the daemon sets. Assimp and JSON only, so its address-space bound can be tight.
+add_executable(halfway-import-worker import/import_worker_main.cpp)
+target_link_libraries(halfway-import-worker PRIVATE halfway_import)
+halfway_target_defaults(halfway-import-worker)

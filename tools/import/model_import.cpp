@@ -503,7 +503,120 @@ const aiScene& checked(const aiScene* scene, Assimp::Importer& importer,
     return *scene;
 }
 
+// The column-major "matrix" of an object's transform; identity when it has none.
+glm::dmat4 object_transform(const json& object) {
+    glm::dmat4 m(1.0);
+    if (const auto transform = object.find("transform"); transform != object.end()) {
+        const json& elements = transform->at("matrix");
+        for (int column = 0; column < 4; ++column) {
+            for (int row = 0; row < 4; ++row) {
+                m[column][row] = elements.at(std::size_t(column * 4 + row)).get<double>();
+            }
+        }
+    }
+    return m;
+}
+
 } // namespace
+
+mesh_import_result merge_into_one_mesh(const json& scene) {
+    const json& objects = scene.at("objects");
+    bool all_have_normals = true;
+    bool all_triangles = true;
+    for (const json& object : objects) {
+        const json& mesh = object.at("mesh");
+        all_have_normals = all_have_normals && mesh.contains("normals");
+        all_triangles = all_triangles && mesh.contains("triangles");
+    }
+    mesh_import_result out;
+    json positions = json::array();
+    json normals = json::array();
+    json indices = json::array(); // flat triangles, or one array per face
+    std::uint64_t base = 0;
+    for (const json& object : objects) {
+        const json& mesh = object.at("mesh");
+        const glm::dmat4 model = object_transform(object);
+        const bool identity = model == glm::dmat4(1.0);
+        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(model)));
+        const bool mirrored = glm::determinant(glm::dmat3(model)) < 0;
+        const json& points = mesh.at("positions");
+        const std::uint64_t count = points.size() / 3;
+        for (std::size_t i = 0; i + 2 < points.size(); i += 3) {
+            if (identity) {
+                positions.insert(positions.end(), points.begin() + std::ptrdiff_t(i),
+                                 points.begin() + std::ptrdiff_t(i + 3));
+                continue;
+            }
+            const glm::dvec3 p(model * glm::dvec4(points[i].get<double>(),
+                                                  points[i + 1].get<double>(),
+                                                  points[i + 2].get<double>(), 1));
+            if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+                throw import_error("a vertex placed by its node's transform overflows a double");
+            }
+            positions.push_back(number_json(p.x));
+            positions.push_back(number_json(p.y));
+            positions.push_back(number_json(p.z));
+        }
+        if (all_have_normals) {
+            const json& given = mesh.at("normals");
+            for (std::size_t i = 0; i + 2 < given.size() && all_have_normals; i += 3) {
+                if (identity) {
+                    normals.insert(normals.end(), given.begin() + std::ptrdiff_t(i),
+                                   given.begin() + std::ptrdiff_t(i + 3));
+                    continue;
+                }
+                const glm::dvec3 n =
+                    normal_matrix * glm::dvec3(given[i].get<double>(), given[i + 1].get<double>(),
+                                               given[i + 2].get<double>());
+                const double length = glm::length(n);
+                // A singular transform flattens the normals away: the renderer's own
+                // smooth normals for the whole mesh then.
+                all_have_normals = std::isfinite(length) && length > 0;
+                normals.push_back(number_json(n.x / length));
+                normals.push_back(number_json(n.y / length));
+                normals.push_back(number_json(n.z / length));
+            }
+        }
+        auto add_face = [&](std::vector<std::uint64_t> face) {
+            if (mirrored) {
+                std::reverse(face.begin(), face.end());
+            }
+            out.triangles += face.size() - 2;
+            if (all_triangles) {
+                for (const std::uint64_t corner : face) {
+                    indices.push_back(corner);
+                }
+            } else {
+                indices.push_back(std::move(face));
+            }
+        };
+        if (const auto flat = mesh.find("triangles"); flat != mesh.end()) {
+            for (std::size_t i = 0; i + 2 < flat->size(); i += 3) {
+                add_face({base + (*flat)[i].get<std::uint64_t>(),
+                          base + (*flat)[i + 1].get<std::uint64_t>(),
+                          base + (*flat)[i + 2].get<std::uint64_t>()});
+            }
+        } else {
+            for (const json& face : mesh.at("faces")) {
+                std::vector<std::uint64_t> corners;
+                corners.reserve(face.size());
+                for (const json& index : face) {
+                    corners.push_back(base + index.get<std::uint64_t>());
+                }
+                add_face(std::move(corners));
+            }
+        }
+        base += count;
+        ++out.objects;
+    }
+    out.vertices = base;
+    out.mesh["positions"] = std::move(positions);
+    out.mesh[all_triangles ? "triangles" : "faces"] = std::move(indices);
+    if (all_have_normals) {
+        out.mesh["normals"] = std::move(normals);
+    }
+    return out;
+}
 
 std::string_view supported_extensions() {
     return extensions;

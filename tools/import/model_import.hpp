@@ -53,6 +53,21 @@ import_result import_model_file(const std::string& path, const import_options& o
 import_result import_model_memory(std::string_view bytes, std::string_view format_hint,
                                   const import_options& options);
 
+// A model as ONE explicit mesh in the scene's mesh syntax (docs/scene.md), what a mesh upload
+// (POST /v1/meshes with a model body, docs/import.md "As a mesh upload") stores: every object
+// of the scene import_model_* makes, its transform applied to the positions (and, by the
+// inverse transpose, to the normals; a mirroring transform's faces reversed so that they keep
+// facing out), merged into one mesh. Materials are dropped: an uploaded mesh is geometry, a
+// scene gives it a material. Normals are kept when every object has them, else left out for
+// the renderer's smooth Newell normals. `triangles` when every face is one, else `faces`.
+struct mesh_import_result {
+    nlohmann::json mesh;
+    std::uint64_t vertices = 0;
+    std::uint64_t triangles = 0;
+    std::uint64_t objects = 0; // the scene objects merged
+};
+mesh_import_result merge_into_one_mesh(const nlohmann::json& scene);
+
 // The extensions import_model_* reads, lower case without the dot.
 std::string_view supported_extensions();
 
