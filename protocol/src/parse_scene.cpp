@@ -6,6 +6,7 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/mesh_cache.hpp>
 #include <halfway/protocol/mesh_size.hpp>
+#include <halfway/protocol/mesh_store.hpp>
 #include <halfway/protocol/nearest_name.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/protocol/transform.hpp>
@@ -59,10 +60,13 @@ using known_meshes = std::map<std::size_t, std::shared_ptr<const explicit_mesh>>
 
 class scene_reader {
 public:
-    scene_reader(const limits& bounds, std::vector<fault>& faults, const known_meshes* known)
-        : bounds_(bounds), faults_(faults), known_(known) {}
+    scene_reader(const limits& bounds, std::vector<fault>& faults, const known_meshes* known,
+                 mesh_resolver* references)
+        : bounds_(bounds), faults_(faults), known_(known), references_(references) {}
 
     scene read(const json& root);
+    // A POST /v1/meshes body: one explicit mesh.
+    std::optional<explicit_mesh> read_upload(const json& root);
 
 private:
     // ---- paths and faults ------------------------------------------------------------------
@@ -355,12 +359,13 @@ private:
     std::optional<mesh> read_mesh(const json& value);
     std::optional<mesh> read_primitive(std::string_view kind, const json& value);
     std::optional<mesh> read_explicit_mesh(const json& value);
+    std::optional<mesh> read_reference(const json& value);
     std::optional<std::uint32_t> read_index(const json& value, std::size_t vertex_count);
     std::optional<glm::dmat4> read_transform(const json& value);
     std::optional<transform_step> read_step(const json& value);
     std::optional<glm::dmat4> read_matrix(const json& value);
     output_options read_output(const json& value);
-    void check_totals(const std::vector<object>& objects);
+    void check_totals(const std::vector<object>& objects, std::string_view drawer = "the objects");
 
     // slices or stacks of a sphere or a torus: an integer >= minimum, or "auto" (its budget
     // filled in by read_auto_tessellation).
@@ -427,6 +432,7 @@ private:
     const limits& bounds_;
     std::vector<fault>& faults_;
     const known_meshes* known_;
+    mesh_resolver* references_;
     json_path path_;
 };
 
@@ -810,7 +816,7 @@ scene_reader::read_objects(const json& value,
     return objects;
 }
 
-void scene_reader::check_totals(const std::vector<object>& objects) {
+void scene_reader::check_totals(const std::vector<object>& objects, std::string_view drawer) {
     std::uint64_t vertices = 0;
     std::uint64_t triangles = 0;
     bool overflow = false;
@@ -822,11 +828,11 @@ void scene_reader::check_totals(const std::vector<object>& objects) {
     }
     if (overflow || vertices > bounds_.max_vertices) {
         report(error_code::too_large,
-               "the objects draw " +
+               std::string(drawer) + " draw " +
                    (overflow ? std::string("more than 2^64") : std::to_string(vertices)) +
                    " vertices, past " + limit_text("max_vertices", bounds_.max_vertices));
     } else if (triangles > bounds_.max_triangles) {
-        report(error_code::too_large, "the objects draw " + std::to_string(triangles) +
+        report(error_code::too_large, std::string(drawer) + " draw " + std::to_string(triangles) +
                                           " triangles, past " +
                                           limit_text("max_triangles", bounds_.max_triangles));
     }
@@ -898,6 +904,9 @@ std::optional<mesh> scene_reader::read_mesh(const json& value) {
         if (field(value, key)) {
             return read_explicit_mesh(value);
         }
+    }
+    if (field(value, "ref")) {
+        return read_reference(value);
     }
     std::optional<std::string_view> kind;
     bool clean = true;
@@ -1174,6 +1183,59 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
     return clean_since(start) ? std::optional<mesh>(std::move(result)) : std::nullopt;
 }
 
+std::optional<mesh> scene_reader::read_reference(const json& value) {
+    if (!only_known_keys(value, {"ref"})) {
+        return std::nullopt;
+    }
+    auto scope = at("ref");
+    const json& ref = value.at("ref");
+    if (!ref.is_string()) {
+        report(error_code::wrong_type, "expected a mesh id string, got " + type_name(ref));
+        return std::nullopt;
+    }
+    const auto& id = ref.get_ref<const std::string&>();
+    if (!mesh_store::well_formed(id)) {
+        report(error_code::invalid_value,
+               "a mesh id is \"sha256:\" and 64 lower-case hex digits, as POST /v1/meshes "
+               "answers it");
+        return std::nullopt;
+    }
+    if (references_ == nullptr) {
+        report(error_code::unknown_mesh,
+               "no mesh store here to find " + id +
+                   " in: references are resolved by halfwayd, which keeps the meshes POST "
+                   "/v1/meshes uploads; send the mesh inline instead");
+        return std::nullopt;
+    }
+    auto found = references_->resolve(id);
+    if (!found) {
+        report(error_code::unknown_mesh,
+               "no mesh " + id +
+                   " in the mesh store (never uploaded, deleted, or evicted): POST it to "
+                   "/v1/meshes again");
+        return std::nullopt;
+    }
+    return mesh(*found);
+}
+
+std::optional<explicit_mesh> scene_reader::read_upload(const json& root) {
+    if (!expect_object(root)) {
+        return std::nullopt;
+    }
+    const std::size_t start = mark();
+    auto shape = read_explicit_mesh(root);
+    if (!shape || !clean_since(start)) {
+        return std::nullopt;
+    }
+    std::vector<object> alone(1);
+    alone[0].shape = std::move(*shape);
+    check_totals(alone, "the mesh would");
+    if (!clean_since(start)) {
+        return std::nullopt;
+    }
+    return std::get<explicit_mesh>(std::move(alone[0].shape));
+}
+
 std::optional<glm::dmat4> scene_reader::read_transform(const json& value) {
     if (value.is_object()) {
         if (!only_known_keys(value, {"matrix"})) {
@@ -1292,9 +1354,11 @@ output_options scene_reader::read_output(const json& value) {
     return output;
 }
 
-parse_result parse(std::string_view json_text, const limits& bounds,
-                   const known_meshes* known) noexcept {
-    parse_result result;
+// Checks the body's size, builds the document and hands it to `read` (which reports into the
+// faults it is given and returns the value), or records why not.
+template <typename Result, typename Read>
+Result parse_document(std::string_view json_text, const limits& bounds, Read read) noexcept {
+    Result result;
     try {
         if (json_text.size() > bounds.max_body_bytes) {
             result.faults.push_back(fault{error_code::too_large, std::nullopt,
@@ -1309,8 +1373,7 @@ parse_result parse(std::string_view json_text, const limits& bounds,
             result.faults.push_back(*builder.failure());
             return result;
         }
-        scene_reader reader(bounds, result.faults, known);
-        scene value = reader.read(*document);
+        auto value = read(*document, result.faults);
         if (result.faults.empty()) {
             result.value = std::move(value);
         }
@@ -1324,6 +1387,14 @@ parse_result parse(std::string_view json_text, const limits& bounds,
     return result;
 }
 
+parse_result parse(std::string_view json_text, const limits& bounds, const known_meshes* known,
+                   mesh_resolver* references) noexcept {
+    return parse_document<parse_result>(
+        json_text, bounds, [&](const json& document, std::vector<fault>& faults) {
+            return scene_reader(bounds, faults, known, references).read(document);
+        });
+}
+
 void fill_digests(scene& value) {
     for (object& o : value.objects) {
         if (auto* shape = std::get_if<explicit_mesh>(&o.shape)) {
@@ -1335,13 +1406,24 @@ void fill_digests(scene& value) {
 } // namespace
 
 parse_result parse_scene(std::string_view json_text, const limits& bounds) noexcept {
-    return parse(json_text, bounds, nullptr);
+    return parse(json_text, bounds, nullptr, nullptr);
 }
 
-parse_result parse_scene(std::string_view json_text, const limits& bounds,
-                         mesh_cache* meshes) noexcept {
+mesh_parse_result parse_mesh(std::string_view json_text, const limits& bounds) noexcept {
+    auto result = parse_document<mesh_parse_result>(
+        json_text, bounds, [&](const json& document, std::vector<fault>& faults) {
+            return scene_reader(bounds, faults, nullptr, nullptr).read_upload(document);
+        });
+    if (result.value) {
+        result.value->digest = mesh_digest(*result.value);
+    }
+    return result;
+}
+
+parse_result parse_scene(std::string_view json_text, const limits& bounds, mesh_cache* meshes,
+                         mesh_resolver* references) noexcept {
     if (meshes == nullptr || json_text.size() > bounds.max_body_bytes) {
-        return parse(json_text, bounds, nullptr);
+        return parse(json_text, bounds, nullptr, references);
     }
     try {
         std::vector<mesh_span> large;
@@ -1370,16 +1452,16 @@ parse_result parse_scene(std::string_view json_text, const limits& bounds,
                 }
             }
             rest.append(json_text.substr(copied));
-            auto result = parse(rest, bounds, &known);
+            auto result = parse(rest, bounds, &known, references);
             if (result.value) {
                 fill_digests(*result.value);
                 return result;
             }
             // A fault elsewhere: parsed again as sent, so that its line and column are the
             // sender's.
-            return parse(json_text, bounds, nullptr);
+            return parse(json_text, bounds, nullptr, references);
         }
-        auto result = parse(json_text, bounds, nullptr);
+        auto result = parse(json_text, bounds, nullptr, references);
         if (!result.value) {
             return result;
         }
@@ -1394,7 +1476,7 @@ parse_result parse_scene(std::string_view json_text, const limits& bounds,
         return result;
     } catch (const std::exception&) {
         // Allocation failure in the cache's own work: the plain parse reports what it can.
-        return parse(json_text, bounds, nullptr);
+        return parse(json_text, bounds, nullptr, references);
     }
 }
 

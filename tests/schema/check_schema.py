@@ -35,6 +35,8 @@ What the schema cannot express, so that only the parser catches it (docs/scene.m
   - explicit meshes: positions and triangles lengths multiples of 3, normals length equal to
     the positions length, zero normals (invalid_value at .../positions, .../triangles,
     .../normals, .../normals/k), and indices less than the vertex count (index_out_of_range);
+  - a mesh reference's id being held by a mesh store (unknown_mesh at .../mesh/ref): the CLI has
+    none, so every well-formed reference is unknown_mesh there;
   - every configurable limit (too_large): width, height, pixels, pixel samples, lights,
     objects, materials, slices x stacks, face vertices, shininess, total vertices and
     triangles. Limits are configuration (GET /v1/info), not schema.
@@ -92,6 +94,7 @@ SCHEMA_BLIND = [
     ("too_large", r"/objects/\d+/mesh/faces/\d+"),
     ("too_large", r"(/materials/[^/]+|/objects/\d+/material)/shininess"),
     ("invalid_value", r"/objects/\d+/transform"),            # composed steps overflow
+    ("unknown_mesh", r"/objects/\d+/mesh/ref"),  # the CLI has no mesh store (docs/scene.md)
 ]
 SCHEMA_BLIND = [(code, re.compile(pattern + r"\Z")) for code, pattern in SCHEMA_BLIND]
 

@@ -5,6 +5,7 @@ halfway_add_gtest(protocol_test TIER unit
         invalid_corpus_test.cpp
         limits_test.cpp
         mesh_cache_test.cpp
+        mesh_reference_test.cpp
         mesh_store_test.cpp
         nearest_name_test.cpp
         parse_scene_test.cpp

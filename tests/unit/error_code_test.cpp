@@ -27,7 +27,9 @@ TEST(ErrorCodes, EveryCodeOfProtocolSectionFiveExistsWithItsStatus) {
                                                          {"not_ready", 409},
                                                          {"not_found", 404},
                                                          {"render_failed", 500},
-                                                         {"job_store_unavailable", 503}};
+                                                         {"job_store_unavailable", 503},
+                                                         {"unknown_mesh", 400},
+                                                         {"bad_model", 422}};
     for (const auto& [name, status] : required) {
         const auto code = protocol::error_code_from_name(name);
         ASSERT_TRUE(code.has_value()) << name;

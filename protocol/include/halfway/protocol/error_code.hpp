@@ -28,6 +28,8 @@ enum class error_code {
     render_failed,
     too_costly,
     job_store_unavailable,
+    unknown_mesh,
+    bad_model,
 };
 
 struct error_code_info {
