@@ -29,7 +29,6 @@ enum class error_code {
     too_costly,
     job_store_unavailable,
     unknown_mesh,
-    bad_model,
 };
 
 struct error_code_info {
