@@ -14,6 +14,14 @@ the bound (at concurrency 4 and at the best concurrency) and open-loop p99 over 
   bench/load.py [--scene s1] [--workers 2] [--lp 2] [--runs 5] [--seconds 2]
   bench/load.py --sweep [--configs 1x1,1x2,...] [--scene s1]
                                           worker count x LP_NUM_THREADS, closed loop 4 and 8
+  bench/load.py --baseline BUILD_DIR [--scenes s1,s2,s4] [--workers 2] [--lp 2] [--runs 5]
+      this build's halfwayd against another build's (e.g. a worktree of an older commit), in
+      one run: per scene, closed loop 4 alternately against each (ABAB..., --runs pairs, both
+      daemons up throughout, one loaded at a time), the medians and the throughput ratio
+      current / baseline with the range of the pairs' ratios; then this build's maximum over
+      closed loop 4, 8 and 16 and its open loop at 70% of it (p99 / p50). The same bench_load
+      (--build's) drives both; both daemons get the same flags (--workers, --result-cache-bytes,
+      which every build since issue 6 has) and LP_NUM_THREADS.
 
 The daemon runs with --result-cache-bytes=0; requests differ anyway (bench/standard_scenes.hpp).
 """
@@ -138,6 +146,94 @@ def report(arguments):
     return 0
 
 
+def source_commit(build):
+    """The commit a build directory was configured from (its source tree's HEAD, with '+' when
+    that tree has uncommitted changes), for the report; '?' when it cannot be told."""
+    try:
+        with open(os.path.join(build, "CMakeCache.txt")) as cache:
+            source = re.search(r"^CMAKE_HOME_DIRECTORY:INTERNAL=(.*)$", cache.read(),
+                               re.MULTILINE).group(1)
+        head = subprocess.run(["git", "-C", source, "rev-parse", "--short", "HEAD"], check=True,
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", source, "status", "--porcelain",
+                                "--untracked-files=no"], check=True, capture_output=True,
+                               text=True).stdout.strip()
+        return head + ("+" if dirty else "")
+    except (OSError, AttributeError, subprocess.CalledProcessError):
+        return "?"
+
+
+# issue 16's end-to-end targets: current / baseline throughput at closed loop 4.
+BASELINE_TARGETS = {"s1": 2.0, "s2": 1.5, "s4": 1.5}
+
+
+def compare(arguments):
+    scenes = arguments.scenes.split(",")
+    print(f"current {arguments.build} ({source_commit(arguments.build)}) against baseline "
+          f"{arguments.baseline} ({source_commit(arguments.baseline)}); both halfwayd "
+          f"--workers {arguments.workers} --result-cache-bytes=0, LP_NUM_THREADS={arguments.lp}; "
+          f"closed loop 4, {arguments.runs} alternating pairs of {arguments.seconds} s runs, "
+          f"medians\n")
+    current = Daemon(arguments.build, arguments.workers, arguments.lp)
+    try:
+        baseline = Daemon(arguments.baseline, arguments.workers, arguments.lp)
+    except BaseException:
+        current.close()
+        raise
+    rows, open_rows, failures = [], [], []
+    try:
+        for scene in scenes:
+            ours, theirs = [], []
+            for _ in range(arguments.runs):
+                ours.append(load(arguments.build, current.port, scene, arguments.seconds, 4))
+                theirs.append(load(arguments.build, baseline.port, scene, arguments.seconds, 4))
+            t_ours, t_theirs = median_of(ours, "throughput"), median_of(theirs, "throughput")
+            ratio = t_ours / t_theirs
+            pairs = sorted(a["throughput"] / b["throughput"] for a, b in zip(ours, theirs)
+                           if b["throughput"])
+            target = BASELINE_TARGETS.get(scene)
+            if target is not None and ratio < target:
+                failures.append(f"{scene} throughput ratio {ratio:.2f} < {target}")
+            rows.append(f"| {scene.upper()} | {t_ours:.1f} | {t_theirs:.1f} | **{ratio:.2f}** "
+                        f"({pairs[0]:.2f}-{pairs[-1]:.2f}) | "
+                        f"{'≥ ' + str(target) if target else '-'} | "
+                        f"{median_of(ours, 'p50_ms'):.1f} / {median_of(ours, 'p99_ms'):.1f} | "
+                        f"{median_of(theirs, 'p50_ms'):.1f} / {median_of(theirs, 'p99_ms'):.1f} | "
+                        f"{errors_of(ours)} / {errors_of(theirs)} |")
+            print(rows[-1], file=sys.stderr, flush=True)
+
+            best, best_c = t_ours, 4
+            for c in (8, 16):
+                t = median_of([load(arguments.build, current.port, scene, arguments.seconds, c)
+                               for _ in range(arguments.runs)], "throughput")
+                if t > best:
+                    best, best_c = t, c
+            rate = 0.7 * best
+            runs = [load(arguments.build, current.port, scene, arguments.seconds + 1, rate=rate)
+                    for _ in range(arguments.runs)]
+            p50, p99 = median_of(runs, "p50_ms"), median_of(runs, "p99_ms")
+            if not p99 <= 3 * p50:
+                failures.append(f"{scene} open loop at 70%: p99 / p50 = {p99 / p50:.2f} > 3")
+            open_rows.append(f"| {scene.upper()} | {best:.1f} (C = {best_c}) | {rate:.1f} | "
+                             f"{median_of(runs, 'throughput'):.1f} | {p50:.1f} | {p99:.1f} | "
+                             f"**{p99 / p50:.2f}** | {errors_of(runs)} | "
+                             f"{median_of(runs, 'late_ms'):.1f} |")
+            print(open_rows[-1], file=sys.stderr, flush=True)
+    finally:
+        baseline.close()
+        current.close()
+    print("| scene | current req/s | baseline req/s | current / baseline (pairs' range) | "
+          "target | current p50 / p99 ms | baseline p50 / p99 ms | errors current / baseline |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    print("\n| scene (current build) | max closed-loop req/s | 70% rate req/s | achieved req/s | "
+          "p50 ms | p99 ms | p99 / p50 (≤ 3) | errors | generator late ms |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    print("\n".join(open_rows))
+    print("\n" + ("targets met" if not failures else "targets missed: " + "; ".join(failures)))
+    return 0 if not failures else 1
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -148,12 +244,20 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=2)
     parser.add_argument("--sweep", action="store_true")
+    parser.add_argument("--baseline", metavar="BUILD_DIR",
+                        help="compare this build's halfwayd with BUILD_DIR's (see above)")
+    parser.add_argument("--scenes", default="s1,s2,s4", help="--baseline: the scenes compared")
     parser.add_argument("--configs", default="1x1,1x2,2x1,2x2,3x1,3x2,4x1,4x2",
                         help="--sweep: WORKERSxLP_NUM_THREADS pairs")
     arguments = parser.parse_args()
     if arguments.sweep:
         sweep(arguments)
         return 0
+    if arguments.baseline:
+        unknown = set(arguments.scenes.split(",")) - {"s1", "s2", "s3", "s4"}
+        if unknown:
+            parser.error(f"--scenes: unknown {', '.join(sorted(unknown))} (s1, s2, s3, s4)")
+        return compare(arguments)
     return report(arguments)
 
 
