@@ -110,6 +110,18 @@ constexpr std::array table{
                     "first).",
                     "POST the mesh to /v1/meshes again (the same mesh gets the same id) and "
                     "resend the scene, or send the mesh inline."},
+    // A model body of POST /v1/meshes that the importer process refused, or that made it pass
+    // a bound (time, memory, output) or crash: the model as sent cannot become a mesh. 422:
+    // the request is well formed, its content cannot be processed.
+    error_code_info{error_code::bad_model, "bad_model", "Bad model", 422,
+                    "A model file sent to POST /v1/meshes (OBJ, glTF, GLB, STL, PLY) cannot be "
+                    "imported: the importer refused it (detail has its reason), or it was "
+                    "stopped by the daemon's time, memory or output bound for one import, or it "
+                    "crashed reading the file.",
+                    "Check the file with `halfway import FILE` (the same reader, with its own "
+                    "bounds), fix or re-export it, or send the mesh as JSON; if a bound stopped "
+                    "an honest model, ask the operator (--import-timeout-ms, "
+                    "--import-memory-mib, --import-max-output-bytes)."},
 };
 
 constexpr bool table_follows_enum() {

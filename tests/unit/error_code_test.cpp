@@ -28,7 +28,8 @@ TEST(ErrorCodes, EveryCodeOfProtocolSectionFiveExistsWithItsStatus) {
                                                          {"not_found", 404},
                                                          {"render_failed", 500},
                                                          {"job_store_unavailable", 503},
-                                                         {"unknown_mesh", 400}};
+                                                         {"unknown_mesh", 400},
+                                                         {"bad_model", 422}};
     for (const auto& [name, status] : required) {
         const auto code = protocol::error_code_from_name(name);
         ASSERT_TRUE(code.has_value()) << name;

@@ -29,6 +29,7 @@ enum class error_code {
     too_costly,
     job_store_unavailable,
     unknown_mesh,
+    bad_model,
 };
 
 struct error_code_info {
