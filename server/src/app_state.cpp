@@ -46,6 +46,7 @@ std::string instance_name(const server_config& config) {
 app_state::app_state(server_config configuration)
     : config(std::move(configuration)), instance(instance_name(config)),
       results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
+      uploaded_meshes(config.mesh_store_bytes),
       queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
                               .cost_ms = config.max_queued_cost_ms,
                               .bytes = config.max_queued_bytes}),

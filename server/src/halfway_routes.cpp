@@ -12,6 +12,9 @@ namespace {
 
 using verb = http::verb;
 
+// The one POST route whose bodies are not all scenes (endpoints::mesh_media_type_refusal).
+constexpr std::string_view meshes_route = "/v1/meshes";
+
 // The request_handler of the daemon: the route table and the state it answers from.
 class halfway_handler : public request_handler {
 public:
@@ -49,7 +52,13 @@ public:
                                             version),
                            served.label};
         }
-        if (!is_json_media_type(headers[http::field::content_type])) {
+        if (served.label == meshes_route) {
+            if (auto why = endpoints::mesh_media_type_refusal(headers[http::field::content_type])) {
+                return refusal{problem_response(protocol::error_code::unsupported_media_type,
+                                                std::move(*why), version),
+                               served.label};
+            }
+        } else if (!is_json_media_type(headers[http::field::content_type])) {
             return refusal{problem_response(protocol::error_code::unsupported_media_type,
                                             "a scene is sent as Content-Type: application/json",
                                             version),
@@ -107,6 +116,11 @@ route_table halfway_routes(const std::shared_ptr<app_state>& state) {
          "/v1/jobs/{id}/image",
          "/v1/jobs/{id}/image",
          with_id(ep::job_image)},
+        {{verb::post}, std::string(meshes_route), std::string(meshes_route), stateful(ep::post_mesh)},
+        {{verb::get, verb::head, verb::delete_},
+         "/v1/meshes/{id}",
+         "/v1/meshes/{id}",
+         with_id(ep::mesh)},
         {{verb::get, verb::head}, "/healthz", "/healthz", plain(ep::healthz)},
         {{verb::get, verb::head}, "/readyz", "/readyz", stateful(ep::readyz)},
         {{verb::get, verb::head}, "/v1/info", "/v1/info", stateful(ep::info)},

@@ -187,6 +187,10 @@ std::vector<option> make_options() {
          "bytes of uploaded geometry each worker keeps by mesh, drawn again without building or "
          "uploading it (0: no cache)",
          &server::server_config::geometry_cache_bytes},
+        {"mesh-store-bytes",
+         "bytes of meshes uploaded by POST /v1/meshes, which scenes name by reference; the "
+         "least recently used go first (0: uploads are refused, 413)",
+         &server::server_config::mesh_store_bytes},
         {"max-queued-bytes",
          "request bytes of the scenes waiting in the render queue (503 queue_full past it)",
          &server::server_config::max_queued_bytes},

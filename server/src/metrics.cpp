@@ -430,6 +430,24 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_geometry_cache_bytes", "",
                  std::to_string(gauges.geometry_cache_bytes));
 
+    write_header(out, "halfway_mesh_store_bytes", "gauge",
+                 "Bytes charged by the meshes POST /v1/meshes stored (arrays plus a fixed "
+                 "overhead each), at most --mesh-store-bytes.");
+    write_sample(out, "halfway_mesh_store_bytes", "", std::to_string(gauges.mesh_store_bytes));
+    write_header(out, "halfway_mesh_store_entries", "gauge", "Meshes in the mesh store.");
+    write_sample(out, "halfway_mesh_store_entries", "", std::to_string(gauges.mesh_store_entries));
+    write_header(out, "halfway_mesh_store_hits_total", "counter",
+                 "Mesh lookups (a scene's {\"ref\"}, GET /v1/meshes/{id}) that found the mesh.");
+    write_sample(out, "halfway_mesh_store_hits_total", "", std::to_string(gauges.mesh_store_hits));
+    write_header(out, "halfway_mesh_store_misses_total", "counter",
+                 "Mesh lookups that did not find the mesh (unknown_mesh, or 404).");
+    write_sample(out, "halfway_mesh_store_misses_total", "",
+                 std::to_string(gauges.mesh_store_misses));
+    write_header(out, "halfway_mesh_store_evictions_total", "counter",
+                 "Meshes pushed out of the mesh store, least recently used first, to make room.");
+    write_sample(out, "halfway_mesh_store_evictions_total", "",
+                 std::to_string(gauges.mesh_store_evictions));
+
     write_header(out, "halfway_cache_hits_total", "counter",
                  "Cache hits; program: a render found its shader program compiled; result: a "
                  "/v1/render answered from the result cache; flight: a /v1/render that joined "

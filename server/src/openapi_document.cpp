@@ -88,7 +88,10 @@ std::string bundle() {
     const auto default_scene = ordered::parse(protocol::default_scene_json());
     for (auto& [path, operations] : document["paths"].items()) {
         for (auto& [method, operation] : operations.items()) {
-            if (!operation.contains("requestBody")) {
+            // Only where the body is a scene (POST /v1/meshes takes a mesh).
+            if (!operation.contains("requestBody") ||
+                operation["requestBody"]["content"]["application/json"]["schema"].value(
+                    "$ref", std::string()) != "#/components/schemas/scene") {
                 continue;
             }
             operation["requestBody"]["content"]["application/json"]["examples"]["default_scene"] =

@@ -843,12 +843,20 @@ void redis_job_service::queue_taken(std::string id, std::string scene_text, std:
                                     renderer::image_format format) {
     const auto now = clock::now();
     auto token = std::make_shared<in_flight_token>(state_.renders_in_flight);
-    auto parsed = protocol::parse_scene(scene_text, state_.config.limits, &state_.meshes);
+    auto parsed = protocol::parse_scene(scene_text, state_.config.limits, &state_.meshes,
+                                        &state_.uploaded_meshes);
     if (!parsed.value) {
-        // Another replica accepted it under other limits: this one cannot render it.
+        // Another replica accepted it under other limits, or a mesh it names by reference is
+        // gone (evicted or deleted since): this one cannot render it. The latter keeps its
+        // code, which tells the client to upload the mesh again.
         job_outcome outcome;
-        outcome.error = protocol::error_code::render_failed;
-        outcome.detail = "the scene is refused by the limits of replica " + state_.instance + ": " +
+        const bool mesh_gone = !parsed.faults.empty() &&
+                               parsed.faults.front().code == protocol::error_code::unknown_mesh;
+        outcome.error = mesh_gone ? protocol::error_code::unknown_mesh
+                                  : protocol::error_code::render_failed;
+        outcome.detail = (mesh_gone ? "on replica " + state_.instance + ": "
+                                    : "the scene is refused by the limits of replica " +
+                                          state_.instance + ": ") +
                          (parsed.faults.empty() ? "" : parsed.faults.front().detail);
         store_outcome(id, std::move(outcome));
         return;

@@ -36,6 +36,13 @@ add_test(NAME admission
 # Alone: its /healthz p99 is a latency measurement, not to be shared with another test's load.
 set_tests_properties(admission PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)
 
+# Meshes uploaded once and named by reference: POST/GET/HEAD/DELETE /v1/meshes, renders by
+# {"ref"} byte-identical to inline ones, unknown_mesh, LRU eviction in a small store (~10 s).
+add_test(NAME meshes
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_meshes.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(meshes PROPERTIES LABELS integration TIMEOUT 300)
+
 # The render workers: a started render stopped within 100 ms of its client going away or its
 # deadline, the watchdog replacing a hung worker (and --abort-on-hang), injected faults failing
 # only their own job.

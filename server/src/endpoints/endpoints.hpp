@@ -43,6 +43,17 @@ void post_job(const state_ptr& state, const exchange_ptr& request);
 void job(const state_ptr& state, const exchange_ptr& request, std::string_view id);
 void job_image(const state_ptr& state, const exchange_ptr& request, std::string_view id);
 
+// meshes_endpoint.cpp: POST /v1/meshes, GET/HEAD/DELETE /v1/meshes/{id}.
+void post_mesh(const state_ptr& state, const exchange_ptr& request);
+void mesh(const state_ptr& state, const exchange_ptr& request, std::string_view id);
+// Why POST /v1/meshes refuses a body of this Content-Type (415, before the body is read), or
+// nullopt when it takes it. The one list of the upload's media types.
+std::optional<std::string> mesh_media_type_refusal(std::string_view content_type);
+// Keeps a parsed mesh (a JSON body's, or what the importer made of a model file) in the mesh
+// store and makes the answer: 201 with its facts and Location, 200 when the store held it
+// already, 413 too_large when it is past the store's whole budget.
+response store_mesh(app_state& state, protocol::explicit_mesh shape, unsigned version);
+
 // operations_endpoint.cpp
 void healthz(const exchange_ptr& request);
 void readyz(const state_ptr& state, const exchange_ptr& request);

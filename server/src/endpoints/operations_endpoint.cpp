@@ -73,6 +73,7 @@ void info(const state_ptr& state, const exchange_ptr& request) {
 void metrics(const state_ptr& state, const exchange_ptr& request) {
     const auto store = state->jobs->describe();
     const std::string store_kind = store.value("kind", std::string("memory"));
+    const auto uploads = state->uploaded_meshes.counters();
     request->respond(text_response(
         state->metrics.exposition(
             {.queue_depth = state->queue.depth(),
@@ -85,6 +86,11 @@ void metrics(const state_ptr& state, const exchange_ptr& request) {
              .mesh_cache_hits = state->meshes.hits(),
              .mesh_cache_misses = state->meshes.misses(),
              .geometry_cache_bytes = state->workers.geometry_cache_bytes(),
+             .mesh_store_bytes = uploads.bytes,
+             .mesh_store_entries = uploads.entries,
+             .mesh_store_hits = uploads.hits,
+             .mesh_store_misses = uploads.misses,
+             .mesh_store_evictions = uploads.evictions,
              .instance = state->instance,
              .job_store = store_kind,
              .job_store_up =

@@ -22,7 +22,8 @@ parse_result parse_and_price(app_state& state, const exchange& request,
                              renderer::image_format format, std::chrono::milliseconds deadline) {
     const auto version = request.version();
     const auto& body = request.message().body();
-    auto parsed = protocol::parse_scene(body, state.config.limits, &state.meshes);
+    auto parsed =
+        protocol::parse_scene(body, state.config.limits, &state.meshes, &state.uploaded_meshes);
     if (!parsed.value) {
         return {.accepted = std::nullopt, .refusal = problem_response(parsed.faults, version)};
     }

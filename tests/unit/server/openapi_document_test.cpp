@@ -165,13 +165,19 @@ TEST(OpenApiDocument, SceneExamplesAreScenesTheParserAccepts) {
             if (!operation.contains("requestBody")) {
                 continue;
             }
-            const auto& examples =
-                operation.at("/requestBody/content/application~1json/examples"_json_pointer);
-            EXPECT_TRUE(examples.contains("default_scene")) << path;
+            const auto& body = operation.at("/requestBody/content/application~1json"_json_pointer);
+            const auto& examples = body.at("examples");
+            const bool is_scene =
+                body.at("schema").value("$ref", std::string()) == "#/components/schemas/scene";
+            // The one JSON body that is not a scene: POST /v1/meshes's explicit mesh.
+            EXPECT_TRUE(is_scene || path == "/v1/meshes") << path;
+            EXPECT_EQ(examples.contains("default_scene"), is_scene) << path;
             for (const auto& [name, example] : examples.items()) {
-                const auto parsed = protocol::parse_scene(example.at("value").dump());
-                EXPECT_TRUE(parsed.value) << path << " example " << name << ": "
-                                          << (parsed.faults.empty() ? "" : parsed.faults[0].detail);
+                const auto text = example.at("value").dump();
+                const auto faults = is_scene ? protocol::parse_scene(text).faults
+                                             : protocol::parse_mesh(text, {}).faults;
+                EXPECT_TRUE(faults.empty()) << path << " example " << name << ": "
+                                            << (faults.empty() ? "" : faults[0].detail);
                 ++checked;
             }
         }

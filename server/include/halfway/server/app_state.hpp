@@ -4,6 +4,7 @@
 #include <halfway/renderer/render_cost.hpp>
 #include <halfway/server/job_queue.hpp>
 #include <halfway/server/job_service.hpp>
+#include <halfway/server/mesh_library.hpp>
 #include <halfway/server/metrics.hpp>
 #include <halfway/server/net.hpp>
 #include <halfway/server/render_flights.hpp>
@@ -49,6 +50,9 @@ public:
     result_cache results;
     // Parsed explicit meshes by their text (protocol/mesh_cache.hpp); thread-safe.
     protocol::mesh_cache meshes;
+    // Meshes uploaded by POST /v1/meshes, which scenes name by reference (mesh_library.hpp);
+    // thread-safe.
+    mesh_library uploaded_meshes;
     // Identical /v1/render scenes in flight at once, rendered once; thread-safe.
     render_flights flights;
     // What admission predicts a scene costs (renderer/render_cost.hpp): the fitted defaults.

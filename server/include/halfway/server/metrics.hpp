@@ -32,6 +32,12 @@ struct metrics_gauges {
     std::uint64_t mesh_cache_hits = 0;      // protocol::mesh_cache::hits()
     std::uint64_t mesh_cache_misses = 0;    // protocol::mesh_cache::misses()
     std::uint64_t geometry_cache_bytes = 0; // worker_pool::geometry_cache_bytes()
+    // The meshes of POST /v1/meshes (protocol::mesh_store::counters).
+    std::uint64_t mesh_store_bytes = 0;
+    std::uint64_t mesh_store_entries = 0;
+    std::uint64_t mesh_store_hits = 0;
+    std::uint64_t mesh_store_misses = 0;
+    std::uint64_t mesh_store_evictions = 0;
     std::string_view instance;              // app_state::instance (halfway_instance_info)
     std::string_view job_store = "memory";  // "memory" or "redis"
     // A shared job store only: whether it can be reached, and the stream's length (jobs queued

@@ -50,6 +50,9 @@ struct server_config {
     std::uint64_t result_cache_bytes = 64ull << 20;    // /v1/render results by ETag; 0: none
     std::uint64_t mesh_cache_bytes = 256ull << 20;     // parsed explicit meshes by text; 0: none
     std::uint64_t geometry_cache_bytes = 128ull << 20; // uploaded geometry, per worker; 0: none
+    // Meshes uploaded by POST /v1/meshes (docs/limits.md says why 256 MiB); 0: none are kept,
+    // every upload is 413 too_large.
+    std::uint64_t mesh_store_bytes = 256ull << 20;
 
     // Testing aids for the worker replacement, readiness, watchdog and fault paths
     // (worker_options); 0 = off.
