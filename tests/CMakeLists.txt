@@ -63,6 +63,16 @@ add_test(NAME examples
                  $<TARGET_FILE:halfwayd> ${CMAKE_CURRENT_BINARY_DIR}/examples_diff)
 set_tests_properties(examples PROPERTIES LABELS integration TIMEOUT 120)
 
+# Pixels unchanged (issue 16): the corpus, the gallery, the tutorial, the accuracy suite's hard
+# cases and S1-S4 rendered by `halfway render` decode to exactly the pixels 89b3fb5 rendered
+# (tests/pixel_identity/baseline_89b3fb5.json, its exceptions with their reasons); a mismatch
+# leaves this build's render in pixel_identity_diff/ of this build folder.
+add_test(NAME pixel_identity
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pixel_identity/check_pixel_identity.py
+                 $<TARGET_FILE:halfway> $<TARGET_FILE:bench_load>
+                 ${CMAKE_CURRENT_BINARY_DIR}/pixel_identity_diff)
+set_tests_properties(pixel_identity PROPERTIES LABELS integration TIMEOUT 120)
+
 # The fuzz targets' stored corpora replayed as plain tests; libFuzzer builds under HALFWAY_FUZZ.
 add_subdirectory(fuzz)
 add_subdirectory(gl)
