@@ -352,7 +352,8 @@ std::vector<spec> design() {
     for (const encoding& e :
          {encoding{"png balanced", format::png, "balanced"},
           encoding{"png small", format::png, "small"}, encoding{"exr fast", format::exr, "fast"},
-          encoding{"exr small", format::exr, "small"}, encoding{"tiff", format::tiff, "fast"}}) {
+          encoding{"exr small", format::exr, "small"}, encoding{"tiff", format::tiff, "fast"},
+          encoding{"jpeg", format::jpeg, "fast"}, encoding{"webp", format::webp, "fast"}}) {
         for (int size : {512, 1024, 2048}) {
             add({.name = std::string(e.name) + " " + std::to_string(size),
                  .width = size,

@@ -6,6 +6,7 @@
 //   build/bench/bench_png_encoders --frames DIR [REPEATS]  the frames from DIR, no GL
 //   build/bench/bench_png_encoders ... --only TEXT     only the candidates whose name holds TEXT
 //                                                      (repeatable; today's is always measured)
+//   build/bench/bench_png_encoders ... --lossy    JPEG and WebP instead (issue 14; below)
 //   build/bench/bench_png_encoders --frames DIR --callgrind
 //       (under valgrind --tool=callgrind): encode each frame once with each candidate, one
 //       callgrind dump per encoding, named "SCENE|CANDIDATE"
@@ -22,7 +23,14 @@
 // and thread CPU times, round-robin over the candidates so that the machine's drift hits them
 // alike; "speed-up" is today's median CPU time over the candidate's (on this shared machine the
 // wall time mostly measures the scheduler), "size" the candidate's bytes over today's.
+//
+// --lossy: the JPEG and WebP candidates (renderer/src/lossy_writer.hpp: libjpeg-turbo's
+// TurboJPEG and libwebp's advanced API, called directly) against OpenImageIO's JPEG and WebP
+// writers, at several qualities, libwebp methods and chroma subsamplings. Each encoding is
+// decoded with OpenImageIO and compared with the source samples: mean and largest absolute
+// error per sample (0..255); "size" is the bytes over the product's PNG `fast` preset's.
 
+#include "lossy_writer.hpp"
 #include "png_writer.hpp"
 #include "standard_scenes.hpp"
 
@@ -269,6 +277,172 @@ std::string check_with_openimageio(const bytes_t& png_bytes, const frame& f) {
     return pixels == f.samples ? std::string{} : "OpenImageIO-decoded pixels differ";
 }
 
+// OpenImageIO's JPEG or WebP writer with its defaults but the quality ("compression" =
+// "jpeg:Q" / "webp:Q"): what renderer::encode would do through OpenImageIO.
+bytes_t encode_openimageio_lossy(const frame& f, const char* extension, const std::string& mode) {
+    bytes_t bytes;
+    OIIO::Filesystem::IOVecOutput memory(bytes);
+    OIIO::Filesystem::IOProxy* proxy = &memory;
+    auto output = OIIO::ImageOutput::create(extension, &memory);
+    OIIO::ImageSpec spec(int(f.width), int(f.height), int(f.channels), OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    spec.attribute("compression", mode);
+    if (!output || !output->open(extension, spec) ||
+        !output->write_image(OIIO::TypeDesc::UINT8, f.samples.data()) || !output->close()) {
+        bytes.clear();
+    }
+    return bytes;
+}
+
+struct decoded {
+    std::vector<std::uint8_t> samples;
+    std::uint32_t channels = 0;
+    std::string error;
+};
+
+decoded decode_with_openimageio(const bytes_t& file, const char* name, const frame& f) {
+    decoded out;
+    OIIO::Filesystem::IOMemReader memory(file.data(), file.size());
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    OIIO::Filesystem::IOProxy* proxy = &memory;
+    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    auto input = OIIO::ImageInput::open(name, &config);
+    if (!input) {
+        out.error = "OpenImageIO cannot open it: " + OIIO::geterror();
+        return out;
+    }
+    const auto& spec = input->spec();
+    if (std::uint32_t(spec.width) != f.width || std::uint32_t(spec.height) != f.height) {
+        out.error = "OpenImageIO reads another size";
+        return out;
+    }
+    out.channels = std::uint32_t(spec.nchannels);
+    out.samples.resize(std::size_t{f.width} * f.height * out.channels);
+    if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, out.samples.data())) {
+        out.error = "OpenImageIO read failed: " + input->geterror();
+    }
+    return out;
+}
+
+struct lossy_candidate {
+    std::string name;
+    const char* decode_name; // its extension tells OpenImageIO which reader to use
+    std::function<bytes_t(const frame&)> encode;
+};
+
+std::vector<lossy_candidate> lossy_candidates() {
+    namespace lossy = renderer::lossy;
+    std::vector<lossy_candidate> list;
+    const auto jpeg = [&](std::string name, lossy::jpeg_options options) {
+        list.push_back({std::move(name), "in.jpg", [options](const frame& f) {
+                            auto out =
+                                lossy::encode_jpeg(f.samples.data(), f.width, f.height, options);
+                            return out.bytes;
+                        }});
+    };
+    const auto webp = [&](std::string name, lossy::webp_options options) {
+        list.push_back({std::move(name), "in.webp", [options](const frame& f) {
+                            auto out = lossy::encode_webp(f.samples.data(), f.width, f.height,
+                                                          f.channels, options);
+                            return out.bytes;
+                        }});
+    };
+    list.push_back({"PNG fast (the product's PNG default)", "in.png", [](const frame& f) {
+                        return png::encode(
+                                   f.samples.data(), f.width, f.height, f.channels,
+                                   {png::deflate_engine::pixel_runs, 0, png::row_filter::up})
+                            .bytes;
+                    }});
+    list.push_back({"OpenImageIO JPEG 90", "in.jpg", [](const frame& f) {
+                        return encode_openimageio_lossy(f, "out.jpg", "jpeg:90");
+                    }});
+    const auto half = lossy::chroma_subsampling::half;
+    const auto full = lossy::chroma_subsampling::full;
+    for (int q : {75, 85, 90, 95}) {
+        jpeg("TurboJPEG " + std::to_string(q) + " 4:2:0", {q, half, false});
+    }
+    jpeg("TurboJPEG 90 4:2:0 fast DCT", {90, half, true});
+    jpeg("TurboJPEG 75 4:4:4", {75, full, false});
+    jpeg("TurboJPEG 90 4:4:4 (the default)", {90, full, false});
+    jpeg("TurboJPEG 95 4:4:4", {95, full, false});
+    list.push_back({"OpenImageIO WebP 80", "in.webp", [](const frame& f) {
+                        return encode_openimageio_lossy(f, "out.webp", "webp:80");
+                    }});
+    for (int method : {0, 2, 4}) {
+        for (int q : {75, 80, 90}) {
+            webp("libwebp " + std::to_string(q) + " method " + std::to_string(method) +
+                     (q == 80 && method == 0 ? " (the default)" : ""),
+                 {q, method, false});
+        }
+    }
+    webp("libwebp lossless, effort 0 method 0", {0, 0, true});
+    webp("libwebp lossless, effort 25 method 1", {25, 1, true});
+    return list;
+}
+
+int run_lossy(const std::vector<frame>& frames, int repeats) {
+    const auto candidates = lossy_candidates();
+    const png::options png_fast{png::deflate_engine::pixel_runs, 0, png::row_filter::up};
+    int failures = 0;
+    for (const auto& f : frames) {
+        const auto png_bytes =
+            png::encode(f.samples.data(), f.width, f.height, f.channels, png_fast).bytes.size();
+        struct row {
+            std::size_t bytes = 0;
+            double mean_error = 0;
+            int max_error = 0;
+        };
+        std::vector<row> rows;
+        for (const auto& c : candidates) {
+            const auto bytes = c.encode(f);
+            const auto back = decode_with_openimageio(bytes, c.decode_name, f);
+            if (bytes.empty() || !back.error.empty()) {
+                std::fprintf(stderr, "%s, %s: %s\n", f.name.c_str(), c.name.c_str(),
+                             bytes.empty() ? "no bytes" : back.error.c_str());
+                ++failures;
+                rows.push_back({});
+                continue;
+            }
+            // Compared on the channels both have (a JPEG has no alpha).
+            const std::size_t shared = std::min(back.channels, f.channels);
+            const std::size_t pixels = std::size_t{f.width} * f.height;
+            double sum = 0;
+            int largest = 0;
+            for (std::size_t i = 0; i < pixels; ++i) {
+                for (std::size_t k = 0; k < shared; ++k) {
+                    const int d = std::abs(int(back.samples[i * back.channels + k]) -
+                                           int(f.samples[i * f.channels + k]));
+                    sum += d;
+                    largest = std::max(largest, d);
+                }
+            }
+            rows.push_back({bytes.size(), sum / double(pixels * shared), largest});
+        }
+        std::vector<std::vector<double>> cpu(candidates.size());
+        for (int r = 0; r < repeats; ++r) {
+            for (std::size_t i = 0; i < candidates.size(); ++i) {
+                const double cpu_start = thread_cpu_ms();
+                const auto bytes = candidates[i].encode(f);
+                cpu[i].push_back(thread_cpu_ms() - cpu_start);
+            }
+        }
+        std::printf("## %s: %u x %u x %u; PNG fast %zu bytes; medians of %d\n\n", f.name.c_str(),
+                    f.width, f.height, f.channels, png_bytes, repeats);
+        std::printf("| encoder | CPU ms | KB | size / PNG fast | mean abs error | max error |\n"
+                    "|---|---|---|---|---|---|\n");
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            std::printf("| %s | %.2f | %.1f | %.3f | %.3f | %d |\n", candidates[i].name.c_str(),
+                        median(cpu[i]), double(rows[i].bytes) / 1024.0,
+                        double(rows[i].bytes) / double(png_bytes), rows[i].mean_error,
+                        rows[i].max_error);
+        }
+        std::printf("\n");
+        std::fflush(stdout);
+    }
+    return failures == 0 ? 0 : 1;
+}
+
 std::vector<frame> render_frames() {
     renderer::scene_renderer r(renderer::gl_context::create());
     std::vector<frame> frames;
@@ -337,6 +511,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> args(argv + 1, argv + argc);
     std::string frames_dir, save_dir;
     bool callgrind = false;
+    bool lossy = false;
     std::vector<std::string> only;
     int repeats = 15;
     for (std::size_t i = 0; i < args.size(); ++i) {
@@ -346,6 +521,8 @@ int main(int argc, char** argv) {
             save_dir = args[++i];
         } else if (args[i] == "--only" && i + 1 < args.size()) {
             only.push_back(args[++i]);
+        } else if (args[i] == "--lossy") {
+            lossy = true;
         } else if (args[i] == "--callgrind") {
             callgrind = true;
         } else {
@@ -357,6 +534,9 @@ int main(int argc, char** argv) {
     if (!save_dir.empty()) {
         save_frames(frames, save_dir);
         return 0;
+    }
+    if (lossy) {
+        return run_lossy(frames, repeats);
     }
     auto encoders = candidates();
     if (!only.empty()) {

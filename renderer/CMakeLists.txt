@@ -9,6 +9,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OpenImageIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
 # The PNG writer (src/png_writer.cpp): libdeflate deflates, zlib is the measured alternative.
 pkg_check_modules(libdeflate REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
+# JPEG and WebP (src/lossy_writer.cpp): called directly, faster than through OpenImageIO.
+pkg_check_modules(libturbojpeg REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
+pkg_check_modules(libwebp REQUIRED IMPORTED_TARGET GLOBAL libwebp)
 find_package(ZLIB REQUIRED)
 
 add_library(halfway_renderer
@@ -19,6 +22,7 @@ add_library(halfway_renderer
     src/gl/gl_check.cpp
     src/gl/gl_program.cpp
     src/gl_context.cpp
+    src/lossy_writer.cpp
     src/mesh_builder.cpp
     src/newell.cpp
     src/normal_matrix.cpp
@@ -37,7 +41,8 @@ target_include_directories(halfway_renderer PUBLIC include PRIVATE src)
 # GL function, so there is no loader library; GL_GLEXT_PROTOTYPES asks glcorearb.h for them.
 target_link_libraries(halfway_renderer PUBLIC halfway::protocol
                                        PRIVATE OpenGL::OpenGL OpenGL::EGL PkgConfig::OpenImageIO
-                                               PkgConfig::libdeflate ZLIB::ZLIB)
+                                               PkgConfig::libdeflate ZLIB::ZLIB
+                                               PkgConfig::libturbojpeg PkgConfig::libwebp)
 target_compile_definitions(halfway_renderer PRIVATE GL_GLEXT_PROTOTYPES=1)
 halfway_target_defaults(halfway_renderer)
 # The GLSL lives in real files under shaders/ and is compiled into the library.

@@ -192,6 +192,12 @@ json canonical_json(const scene& value, bool digests) {
     for (const auto& o : value.objects) {
         objects.push_back(to_json(o, digests));
     }
+    json output{{"compression", name_of(compression_names, value.output.compression)}};
+    // The hash (digests) leaves the quality out: it changes only a lossy format's bytes, and the
+    // ETag adds the quality such a format is encoded with (server::make_etag).
+    if (value.output.quality && !digests) {
+        output["quality"] = *value.output.quality;
+    }
     return {{"image",
              {{"width", value.image.width},
               {"height", value.image.height},
@@ -203,7 +209,7 @@ json canonical_json(const scene& value, bool digests) {
             {"ambient", numbers(value.ambient)},
             {"lights", std::move(lights)},
             {"objects", std::move(objects)},
-            {"output", {{"compression", name_of(compression_names, value.output.compression)}}}};
+            {"output", std::move(output)}};
 }
 
 } // namespace

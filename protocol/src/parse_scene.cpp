@@ -1348,9 +1348,19 @@ output_options scene_reader::read_output(const json& value) {
     if (!expect_object(value)) {
         return output;
     }
-    only_known_keys(value, {"compression"});
+    only_known_keys(value, {"compression", "quality"});
     optional_field(value, "compression", output.compression,
                    [&](const json& v) { return one_of(v, compression_names); });
+    optional_field(value, "quality", output.quality, [&](const json& v) {
+        const auto q = whole(v);
+        if (q && (*q < min_output_quality || *q > max_output_quality)) {
+            report(error_code::invalid_value, "must be from " + std::to_string(min_output_quality) +
+                                                  " to " + std::to_string(max_output_quality) +
+                                                  ", got " + std::to_string(*q));
+            return std::optional<std::uint32_t>{};
+        }
+        return q ? std::optional<std::uint32_t>(static_cast<std::uint32_t>(*q)) : std::nullopt;
+    });
     return output;
 }
 

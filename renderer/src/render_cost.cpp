@@ -82,6 +82,12 @@ const std::array terms{
     render_cost_term{"tiff_per_megapixel_ms", "million pixels encoded as TIFF (zip)",
                      &render_cost_model::tiff_per_megapixel_ms,
                      &render_cost_features::mega_tiff_pixels},
+    render_cost_term{"jpeg_per_megapixel_ms", "million pixels encoded as JPEG",
+                     &render_cost_model::jpeg_per_megapixel_ms,
+                     &render_cost_features::mega_jpeg_pixels},
+    render_cost_term{"webp_per_megapixel_ms", "million pixels encoded as WebP",
+                     &render_cost_model::webp_per_megapixel_ms,
+                     &render_cost_features::mega_webp_pixels},
 };
 
 // The counts as doubles: a double holds any 64-bit count to within 1e-16 of its size and
@@ -139,7 +145,10 @@ sample_split split_samples(std::uint32_t samples, std::uint32_t msaa_samples) {
 // of 3 runs each) on Mesa llvmpipe 22.3.6 (LLVM 15.0.6), LP_NUM_THREADS=2, this project's
 // shared 2-core machine under a load average of about 14; docs/performance.md ("Render cost
 // model") has the run's table and error. The zeros are terms the non-negative fit found no
-// cost in beyond what the others already carry.
+// cost in beyond what the others already carry. JPEG and WebP came later and are not in that
+// fit: their coefficients are the CPU time per million pixels of bench_png_encoders --lossy at
+// the defaults (JPEG 90 4:4:4: 2.9 ms on S1 and S4; WebP 80 method 0: 8.5 to 10.8 ms), until a
+// refit (cost_fit.cpp lists both formats).
 render_cost_model::render_cost_model()
     : fixed_ms(0), per_object_ms(0.0015), per_megapixel_ms(0), per_mega_msaa_pixel_ms(56.33),
       per_framebuffer_megabyte_ms(3.134), per_mega_float_pixel_ms(23.38), per_mega_fragment_ms(0),
@@ -149,7 +158,7 @@ render_cost_model::render_cost_model()
       per_mega_explicit_triangle_ms(254.6), png_fast_per_megapixel_ms(0),
       png_balanced_per_megapixel_ms(30.17), png_small_per_megapixel_ms(306.5),
       exr_zip_per_megapixel_ms(1.214), exr_piz_per_megapixel_ms(0), tiff_per_megapixel_ms(20.39),
-      msaa_samples(4) {}
+      jpeg_per_megapixel_ms(2.9), webp_per_megapixel_ms(10.2), msaa_samples(4) {}
 
 std::span<const render_cost_term> render_cost_terms() {
     return terms;
@@ -211,6 +220,12 @@ render_cost_features cost_features(const protocol::scene& scene, image_format fo
         break;
     case image_format::tiff:
         f.mega_tiff_pixels = encoded;
+        break;
+    case image_format::jpeg:
+        f.mega_jpeg_pixels = encoded;
+        break;
+    case image_format::webp:
+        f.mega_webp_pixels = encoded;
         break;
     }
     return f;

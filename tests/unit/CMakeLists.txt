@@ -24,6 +24,9 @@ target_include_directories(render_cost_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)
 halfway_add_gtest(png_writer_test TIER unit SOURCES png_writer_test.cpp
     LIBS halfway::renderer halfway_test_support PkgConfig::OpenImageIO)
 target_include_directories(png_writer_test PRIVATE ${PROJECT_SOURCE_DIR}/renderer/src)
+# renderer::encode's JPEG and WebP, decoded with OpenImageIO; no GL.
+halfway_add_gtest(lossy_encode_test TIER unit SOURCES lossy_encode_test.cpp
+    LIBS halfway::renderer PkgConfig::OpenImageIO PkgConfig::libwebp)
 add_subdirectory(geometry)
 add_subdirectory(reference)
 add_subdirectory(server)

@@ -26,6 +26,20 @@ TEST(CanonicalHash, IsSha256OfTheCanonicalText) {
     EXPECT_EQ(h.size(), 7u + 64u);
 }
 
+// output.quality changes only a lossy format's bytes, so the hash leaves it out and the ETag
+// adds the quality a JPEG or WebP is encoded with (server::make_etag): a PNG keeps one cache
+// entry whatever quality the scene names.
+TEST(CanonicalHash, LeavesOutputQualityToTheEtag) {
+    EXPECT_EQ(hash_of(R"({"objects": [], "output": {"quality": 30}})"),
+              hash_of(R"({"objects": []})"));
+    EXPECT_NE(hash_of(R"({"objects": [], "output": {"compression": "small"}})"),
+              hash_of(R"({"objects": []})"));
+    // The canonical form, a scene itself, keeps it.
+    const auto canonical =
+        protocol::canonical_json(parse_valid(R"({"objects": [], "output": {"quality": 30}})"));
+    EXPECT_EQ(canonical["output"]["quality"], 30);
+}
+
 TEST(CanonicalHash, IgnoresKeyOrderWhitespaceAndNumberSpelling) {
     const std::string a = R"({"objects": [{"mesh": {"sphere": {"radius": 1, "slices": 40}}}],
                               "image": {"width": 300, "height": 200}})";

@@ -98,6 +98,26 @@ TEST(ParseScene, IntegerFieldsAreNeverTruncatedOrWrapped) {
               protocol::error_code::too_large);
 }
 
+TEST(ParseScene, OutputQualityIsAnIntegerFrom1To100) {
+    const auto quality = [](const std::string& v) {
+        return parse_valid(with_objects(R"("output": {"quality": )" + v + "}")).output.quality;
+    };
+    EXPECT_FALSE(parse_valid(with_objects("")).output.quality);
+    EXPECT_EQ(quality("1"), 1U);
+    EXPECT_EQ(quality("100"), 100U);
+    EXPECT_EQ(quality("75.0"), 75U);
+    for (const auto& [v, code] : {std::pair{"0", protocol::error_code::invalid_value},
+                                  std::pair{"101", protocol::error_code::invalid_value},
+                                  std::pair{"-5", protocol::error_code::invalid_value},
+                                  std::pair{"90.5", protocol::error_code::wrong_type},
+                                  std::pair{"\"high\"", protocol::error_code::wrong_type}}) {
+        const auto f =
+            first_fault(with_objects(std::string(R"("output": {"quality": )") + v + "}"));
+        EXPECT_EQ(f.code, code) << v;
+        EXPECT_EQ(f.pointer, "/output/quality") << v;
+    }
+}
+
 TEST(ParseScene, NonFiniteNumbersAreInvalidValuesAtTheirPlace) {
     EXPECT_FAULT(R"({"objects": [{"mesh": {"sphere": {"radius": 1e400}}}]})", "invalid_value",
                  "/objects/0/mesh/sphere/radius");

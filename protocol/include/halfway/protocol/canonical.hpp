@@ -19,9 +19,10 @@ nlohmann::json canonical_json(const scene& value);
 std::string canonical_text(const scene& value);
 
 // "sha256:" and 64 hex digits of SHA-256 over canonical_text(), except that an explicit mesh
-// enters as {"sha256": mesh_digest(mesh)} rather than as its numbers: equal for scenes that
-// differ only in key order, whitespace, number spelling or explicitly written defaults, and
-// cheap for a mesh whose digest is already known (explicit_mesh::digest).
+// enters as {"sha256": mesh_digest(mesh)} rather than as its numbers and output.quality is left
+// out (the ETag carries the quality a lossy format uses): equal for scenes that differ only in
+// key order, whitespace, number spelling or explicitly written defaults, and cheap for a mesh
+// whose digest is already known (explicit_mesh::digest).
 std::string content_hash(const scene& value);
 
 // 64 hex digits of SHA-256 over an explicit mesh's contents as the canonical form sees them

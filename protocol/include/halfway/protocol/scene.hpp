@@ -220,8 +220,16 @@ struct object {
 
 enum class compression_preset { fast, balanced, small };
 
+// output.quality's range: libjpeg's and libwebp's scale, without their useless 0.
+constexpr std::uint32_t min_output_quality = 1;
+constexpr std::uint32_t max_output_quality = 100;
+
 struct output_options {
     compression_preset compression = compression_preset::fast;
+    // 1..100 for the lossy formats (JPEG, WebP); absent: the format's measured default
+    // (renderer::effective_quality). Lossless formats ignore it, and so does the content hash:
+    // the ETag carries the quality a lossy format used.
+    std::optional<std::uint32_t> quality;
 };
 
 struct scene {

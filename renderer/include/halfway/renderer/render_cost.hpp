@@ -54,6 +54,8 @@ struct render_cost_features {
     double mega_exr_zip_pixels = 0;
     double mega_exr_piz_pixels = 0;
     double mega_tiff_pixels = 0;
+    double mega_jpeg_pixels = 0;
+    double mega_webp_pixels = 0;
 };
 
 // Coefficients in milliseconds of one worker per unit of their feature; the defaults are the
@@ -80,6 +82,8 @@ struct render_cost_model {
     double exr_zip_per_megapixel_ms;
     double exr_piz_per_megapixel_ms;
     double tiff_per_megapixel_ms;
+    double jpeg_per_megapixel_ms;
+    double webp_per_megapixel_ms;
     // Not fitted: GL_MAX_SAMPLES of the context the coefficients were measured with (Mesa
     // llvmpipe 22.3.6: 4). More samples than this are drawn as supersampled columns, each a
     // full framebuffer of fragments (scene_renderer).
