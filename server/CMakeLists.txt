@@ -20,6 +20,7 @@ add_library(halfway_server
     src/cors.cpp
     src/endpoints/jobs_endpoint.cpp
     src/endpoints/meshes_endpoint.cpp
+    src/mesh_library.cpp
     src/endpoints/operations_endpoint.cpp
     src/endpoints/render_endpoint.cpp
     src/endpoints/render_request.cpp

@@ -46,7 +46,7 @@ std::string instance_name(const server_config& config) {
 app_state::app_state(server_config configuration)
     : config(std::move(configuration)), instance(instance_name(config)),
       results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
-      uploaded_meshes(config.mesh_store_bytes),
+      uploaded_meshes(config.mesh_store_bytes, config.limits),
       queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
                               .cost_ms = config.max_queued_cost_ms,
                               .bytes = config.max_queued_bytes}),
@@ -65,6 +65,7 @@ app_state::app_state(server_config configuration)
     } else {
         jobs = std::make_unique<redis_job_service>(*this, retention);
     }
+    uploaded_meshes.share_through(jobs.get());
 }
 
 app_state::~app_state() {

@@ -141,6 +141,7 @@ std::vector<option> make_options() {
         {"render-timeout-ms", &server::server_config::render_timeout},
         {"job-store-timeout-ms", &server::server_config::job_store_timeout},
         {"claim-after-ms", &server::server_config::claim_after},
+        {"shared-mesh-ttl-ms", &server::server_config::shared_mesh_ttl},
     };
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",

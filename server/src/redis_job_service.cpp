@@ -17,7 +17,8 @@ namespace redis_jobs {
 keys::keys(std::string prefix)
     : stream(prefix + ":jobs"), group("renderers"), stream_bytes(prefix + ":jobs:bytes"),
       results(prefix + ":results"), results_bytes(prefix + ":results:bytes"),
-      charges(prefix + ":results:charges"), job_prefix(prefix + ":job:") {}
+      charges(prefix + ":results:charges"), job_prefix(prefix + ":job:"),
+      mesh_prefix(prefix + ":mesh:") {}
 
 bool is_job_id(std::string_view id) {
     return id.size() == 32 && std::all_of(id.begin(), id.end(), [](char c) {
@@ -938,6 +939,49 @@ void redis_job_service::store_outcome(const std::string& id, job_outcome outcome
             "); it will be rendered again");
     }
     release(id);
+}
+
+void redis_job_service::share_mesh(std::string_view id, std::string_view mesh_json) {
+    const std::string key = keys_.mesh(id);
+    const std::string ttl = std::to_string(state_.config.shared_mesh_ttl.count());
+    try {
+        with_connection([&](redis_connection& connection) {
+            return connection.command({"SET", key, mesh_json, "PX", ttl}).expect_ok("SET mesh");
+        });
+    } catch (const redis_error& error) {
+        log("mesh " + std::string(id) + " kept on this replica only: " + error.what());
+    }
+}
+
+std::optional<std::string> redis_job_service::shared_mesh(std::string_view id) {
+    const std::string key = keys_.mesh(id);
+    const std::string ttl = std::to_string(state_.config.shared_mesh_ttl.count());
+    try {
+        // GET and the renewal of its time to live in one round trip: a mesh in use stays.
+        auto replies = with_connection([&](redis_connection& connection) {
+            return connection.pipeline({{"GET", key}, {"PEXPIRE", key, ttl}});
+        });
+        if (replies.empty() || replies[0].value().is_error()) {
+            return std::nullopt;
+        }
+        return replies[0].value().optional_text();
+    } catch (const redis_error& error) {
+        log("mesh " + std::string(id) + " not read from the shared store: " + error.what());
+        return std::nullopt;
+    }
+}
+
+bool redis_job_service::unshare_mesh(std::string_view id) {
+    const std::string key = keys_.mesh(id);
+    try {
+        const auto reply = with_connection([&](redis_connection& connection) {
+            return connection.command({"DEL", key}).expect_ok("DEL mesh");
+        });
+        return reply.value().integer() > 0;
+    } catch (const redis_error& error) {
+        log("mesh " + std::string(id) + " not deleted from the shared store: " + error.what());
+        return false;
+    }
 }
 
 void redis_job_service::release(const std::string& id) {

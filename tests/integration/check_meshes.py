@@ -15,6 +15,10 @@ usage: check_meshes.py HALFWAYD
 - A store of a few KB (--mesh-store-bytes): the least recently used mesh is evicted
   (halfway_mesh_store_evictions_total) and a scene naming it is unknown_mesh; a mesh past the
   whole budget is 413; the gauges and counters follow.
+- With a shared job store (its own redis-server on a free loopback port): a mesh uploaded to
+  replica A is halfway:mesh:<id> in Redis with its TTL, renders by reference on replica B as
+  inline on A (and as a job), B keeps it; a DELETE on B removes the shared copy, and a replica
+  that never held it then answers unknown_mesh.
 
 Reuses check_daemon.py's helpers. Standard library only.
 """
@@ -255,6 +259,78 @@ def check_small_store(binary, charge):
         off.stop()
 
 
+def check_shared_through_redis(binary):
+    """Two replicas sharing one redis-server: a mesh uploaded to A renders by reference on B
+    (synchronously and as a job), the key is in Redis with its TTL, and a DELETE on B removes
+    it there."""
+    import shutil
+    import tempfile
+    import check_redis_jobs
+    redis_binary = shutil.which("redis-server")
+    if not check(redis_binary is not None, "redis-server installed (Debian redis-server)"):
+        return
+    folder = tempfile.mkdtemp(prefix="halfway-meshes-redis-")
+    redis = check_redis_jobs.RedisServer(redis_binary, folder)
+    replicas = []
+    try:
+        for name in ("A", "B"):
+            replicas.append(Daemon(binary, "--workers=1", f"--job-store={redis.url()}",
+                                   f"--instance={name}", "--shared-mesh-ttl-ms=600000"))
+        a, b = replicas
+        for daemon, name in ((a, "A"), (b, "B")):
+            check_redis_jobs.wait_ready(daemon, name)
+        mesh = grid_mesh(6, lift=0.1)
+        status, _, facts = upload(a, mesh)
+        mesh_id = facts.get("id", "")
+        check(status == 201, "redis: upload to A", status)
+        client = check_redis_jobs.Resp(redis.port)
+        try:
+            stored = client.command("GET", f"halfway:mesh:{mesh_id}")
+            ttl = client.command("PTTL", f"halfway:mesh:{mesh_id}")
+        finally:
+            client.close()
+        check(stored is not None and json.loads(stored).get("positions") is not None,
+              "redis: halfway:mesh:<id> holds the mesh's JSON", stored and stored[:80])
+        check(isinstance(ttl, int) and 0 < ttl <= 600000, "redis: the key has its TTL", ttl)
+
+        inline = a.render(scene_with(mesh))
+        on_b = b.render(scene_with(ref(mesh_id)))
+        check(on_b[0] == 200 and on_b[2] == inline[2] and
+              on_b[1].get("etag") == inline[1].get("etag"),
+              "redis: a ref uploaded to A renders on B as inline on A", (on_b[0], on_b[2][:200]))
+        status, _, data = b.request("GET", f"/v1/meshes/{mesh_id}")
+        check(status == 200 and json.loads(data) == facts, "redis: B reports the facts", status)
+        samples = scrape(b, "redis: B's metrics")
+        check(metric(samples, "halfway_mesh_store_entries") == 1,
+              "redis: B keeps the mesh read from Redis", metric(samples, "halfway_mesh_store_entries"))
+
+        # A job naming it: whichever replica takes it resolves the reference.
+        status, _, posted = b.request("POST", "/v1/jobs", scene_with(ref(mesh_id)).encode(), JSON)
+        document = wait_job(a, json.loads(posted).get("id", ""))
+        check(status == 202 and document.get("status") == "done", "redis: a job by ref is done",
+              document)
+
+        status, _, _ = b.request("DELETE", f"/v1/meshes/{mesh_id}")
+        check(status == 204, "redis: DELETE on B", status)
+        client = check_redis_jobs.Resp(redis.port)
+        try:
+            gone = client.command("EXISTS", f"halfway:mesh:{mesh_id}")
+        finally:
+            client.close()
+        check(gone == 0, "redis: DELETE removed the shared copy", gone)
+        # A third replica, which never held it: unknown_mesh.
+        c = Daemon(binary, "--workers=1", f"--job-store={redis.url()}", "--instance=C")
+        replicas.append(c)
+        check_redis_jobs.wait_ready(c, "C")
+        status, headers, data = c.render(scene_with(ref(mesh_id)))
+        problem(status, headers, data, 400, "unknown_mesh", "redis: after DELETE, on C")
+    finally:
+        for daemon in replicas:
+            daemon.stop(15)
+        redis.stop()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def main():
     if len(sys.argv) != 2:
         print(__doc__)
@@ -273,6 +349,7 @@ def main():
         code = daemon.stop()
     check(code == 0, "daemon exits 0 on SIGTERM", code)
     check_small_store(binary, charge)
+    check_shared_through_redis(binary)
     print(f"check_meshes: {check_daemon.passed} passed, {check_daemon.failed} failed in "
           f"{time.monotonic() - started:.1f} s")
     return 1 if check_daemon.failed else 0

@@ -114,15 +114,25 @@ void mesh(const state_ptr& state, const exchange_ptr& request, std::string_view 
         request->respond(no_such_mesh(id, version));
         return;
     }
-    if (request->method() == http::verb::delete_) {
-        request->respond(state->uploaded_meshes.erase(id)
-                             ? response{http::status::no_content, version}
-                             : no_such_mesh(id, version));
-        return;
-    }
-    const auto found = state->uploaded_meshes.resolve(id);
-    request->respond(found ? json_response(http::status::ok, facts_json(id, *found), version)
-                           : no_such_mesh(id, version));
+    // On the parse pool: with a shared store, a lookup this replica misses and every DELETE
+    // make a round trip to it (mesh_library.hpp).
+    auto pending = std::make_shared<in_flight_token>(state->parses_pending);
+    net::post(state->parsers, [state, request, key = std::string(id), version,
+                               pending = std::move(pending)]() mutable {
+        std::optional<response> answer;
+        if (request->method() == http::verb::delete_) {
+            answer = state->uploaded_meshes.erase(key) ? response{http::status::no_content, version}
+                                                       : no_such_mesh(key, version);
+        } else {
+            const auto found = state->uploaded_meshes.resolve(key);
+            answer = found ? json_response(http::status::ok, facts_json(key, *found), version)
+                           : no_such_mesh(key, version);
+        }
+        pending.reset();
+        net::post(request->executor(), [request, answer = std::move(*answer)]() mutable {
+            request->respond(std::move(answer));
+        });
+    });
 }
 
 } // namespace halfway::server::endpoints

@@ -89,6 +89,18 @@ public:
     // /metrics: bytes charged by ended jobs, and records live and ended.
     virtual std::uint64_t stored_bytes() = 0;
     virtual std::size_t stored_jobs() = 0;
+
+    // Meshes of POST /v1/meshes shared with the other replicas (mesh_library.hpp), as their
+    // canonical JSON under their id. Unlike the members above these block on their round trip
+    // (the mesh library runs on the parse pool), and a store that cannot be reached is
+    // absence, not an error: the mesh stays on this replica only. The in-process store shares
+    // nothing.
+    virtual void share_mesh(std::string_view /*id*/, std::string_view /*mesh_json*/) {}
+    virtual std::optional<std::string> shared_mesh(std::string_view /*id*/) {
+        return std::nullopt;
+    }
+    // Whether the shared store held it.
+    virtual bool unshare_mesh(std::string_view /*id*/) { return false; }
 };
 
 } // namespace halfway::server

@@ -43,6 +43,10 @@ struct keys {
     std::string charges;       // PREFIX:results:charges, each ended job's charge (a hash)
     std::string job_prefix;    // PREFIX:job:, followed by the id: a job's record (a hash)
     std::string job(std::string_view id) const { return job_prefix + std::string(id); }
+    // PREFIX:mesh:, followed by a mesh id (sha256:...): an uploaded mesh's canonical JSON (a
+    // string, TTL --shared-mesh-ttl-ms, renewed by every upload and every read)
+    std::string mesh_prefix;
+    std::string mesh(std::string_view id) const { return mesh_prefix + std::string(id); }
 };
 
 // A job id as POST /v1/jobs makes them: 32 lower-case hex digits. Anything else is 404 without
@@ -103,6 +107,9 @@ public:
     nlohmann::json describe() const override;
     std::uint64_t stored_bytes() override { return stored_bytes_.load(); }
     std::size_t stored_jobs() override { return stored_jobs_.load(); }
+    void share_mesh(std::string_view id, std::string_view mesh_json) override;
+    std::optional<std::string> shared_mesh(std::string_view id) override;
+    bool unshare_mesh(std::string_view id) override;
 
     enum class script : std::size_t { add, start, finish, cancel, view, heartbeat, count };
 

@@ -76,6 +76,9 @@ struct server_config {
     // --log-format: stderr's lines as text (a timestamp and the words) or one JSON object each.
     log_format log_output_format = log_format::text;
     std::chrono::milliseconds job_store_timeout{1000}; // connect and every Redis round trip
+    // An uploaded mesh's time to live in the shared store, renewed by each upload and read of
+    // it (docs/scaling.md): a day.
+    std::chrono::milliseconds shared_mesh_ttl{86'400'000};
     // A job whose holder has not renewed its claim for this long is taken by another replica.
     std::chrono::milliseconds claim_after{5000};
     std::uint32_t max_deliveries = 3; // a job handed to renderers more often fails instead
