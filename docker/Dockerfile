@@ -23,10 +23,12 @@ RUN apt-get update \
 WORKDIR /src
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHALFWAY_BUILD_TESTS=OFF \
- && cmake --build /build --target halfwayd halfway halfway-egl-probe \
+ && cmake --build /build --target halfwayd halfway halfway-egl-probe halfway-import-worker \
  && install -D -s -m 0755 /build/server/halfwayd /out/usr/local/bin/halfwayd \
  && install -D -s -m 0755 /build/tools/halfway /out/usr/local/bin/halfway \
  && install -D -s -m 0755 /build/tools/halfway-egl-probe /out/usr/local/bin/halfway-egl-probe \
+ && install -D -s -m 0755 /build/tools/halfway-import-worker \
+        /out/usr/local/bin/halfway-import-worker \
  && mkdir -p /out/usr/local/share/halfway \
  && cp -r clients/web /out/usr/local/share/halfway/web
 
@@ -57,7 +59,9 @@ HEALTHCHECK --interval=30s --timeout=3s --start-period=30s --retries=3 \
     CMD halfwayd --probe "http://127.0.0.1:${HALFWAY_PORT}/readyz" --probe-timeout-ms 2000
 # SIGTERM drains: /readyz 503, the listener closes, running renders finish (at most
 # --drain-timeout-ms, 30 s); give `docker stop` a longer grace (compose: stop_grace_period).
-# halfwayd handles the signal itself as PID 1 and starts no children, so no init is needed.
+# halfwayd handles the signal itself as PID 1, so no init is needed: its only children, the
+# importer processes of model uploads (halfway-import-worker, found next to halfwayd), are
+# waited for by halfwayd itself.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["halfwayd"]
 

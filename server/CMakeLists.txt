@@ -19,6 +19,7 @@ add_library(halfway_server
     src/canary.cpp
     src/cors.cpp
     src/endpoints/jobs_endpoint.cpp
+    src/endpoints/mesh_import.cpp
     src/endpoints/meshes_endpoint.cpp
     src/mesh_library.cpp
     src/endpoints/operations_endpoint.cpp

@@ -26,3 +26,6 @@ target_link_libraries(halfway PRIVATE halfway_import)
 add_executable(halfway-import-worker import/import_worker_main.cpp)
 target_link_libraries(halfway-import-worker PRIVATE halfway_import)
 halfway_target_defaults(halfway-import-worker)
+# halfwayd finds it next to itself or in ../tools/ (model_import_process.hpp): building the
+# daemon builds its importer, so the build tree's daemon takes model bodies as the image's does.
+add_dependencies(halfwayd halfway-import-worker)

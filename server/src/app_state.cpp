@@ -51,6 +51,7 @@ app_state::app_state(server_config configuration)
                               .cost_ms = config.max_queued_cost_ms,
                               .bytes = config.max_queued_bytes}),
       workers(queue, config.workers, worker_options_of(config), metrics),
+      importers(std::max(1u, config.import_concurrency)),
       parsers(std::max(1u, config.parse_threads)) {
     std::random_device entropy;
     char prefix[9];

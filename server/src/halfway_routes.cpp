@@ -53,7 +53,8 @@ public:
                            served.label};
         }
         if (served.label == meshes_route) {
-            if (auto why = endpoints::mesh_media_type_refusal(headers[http::field::content_type])) {
+            if (auto why = endpoints::mesh_media_type_refusal(*state_,
+                                                              headers[http::field::content_type])) {
                 return refusal{problem_response(protocol::error_code::unsupported_media_type,
                                                 std::move(*why), version),
                                served.label};

@@ -5,6 +5,7 @@
 #include <halfway/server/app_state.hpp>
 #include <halfway/server/cors.hpp>
 #include <halfway/server/halfway_routes.hpp>
+#include <halfway/server/model_import_process.hpp>
 #include <halfway/server/probe.hpp>
 #include <halfway/server/redis_client.hpp>
 #include <halfway/server/server.hpp>
@@ -21,6 +22,7 @@
 #include <system_error>
 #include <thread>
 #include <tuple>
+#include <unistd.h>
 #include <vector>
 
 namespace {
@@ -142,6 +144,7 @@ std::vector<option> make_options() {
         {"job-store-timeout-ms", &server::server_config::job_store_timeout},
         {"claim-after-ms", &server::server_config::claim_after},
         {"shared-mesh-ttl-ms", &server::server_config::shared_mesh_ttl},
+        {"import-timeout-ms", &server::server_config::import_timeout},
     };
     for (const auto& [name, field] : timeouts) {
         options.push_back({name, "milliseconds (docs/daemon.md)",
@@ -222,6 +225,34 @@ std::vector<option> make_options() {
          std::to_string(defaults.parse_threads), [](server::server_config& c, std::string_view v) {
              return parse_number(v, c.parse_threads, 1u);
          }});
+    options.push_back({"importer",
+                       "the program that reads model bodies of POST /v1/meshes, one process each "
+                       "(docs/import.md)",
+                       "halfway-import-worker next to halfwayd, else ../tools/ from it",
+                       [](server::server_config& c, std::string_view v) {
+                           if (::access(std::string(v).c_str(), X_OK) != 0) {
+                               return "'" + std::string(v) + "' is not an executable file";
+                           }
+                           c.importer = std::string(v);
+                           return std::string();
+                       }});
+    options.push_back({"import-concurrency", "model bodies imported at once (each a process)",
+                       std::to_string(defaults.import_concurrency),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.import_concurrency, 1u);
+                       }});
+    options.push_back({"import-memory-mib",
+                       "address space of each importer process, in MiB (0: no bound)",
+                       std::to_string(defaults.import_memory_mib),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.import_memory_mib, std::uint64_t{0});
+                       }});
+    options.push_back({"import-max-output-bytes",
+                       "bytes of mesh JSON an importer process may write (422 bad_model past it)",
+                       std::to_string(defaults.import_max_output_bytes),
+                       [](server::server_config& c, std::string_view v) {
+                           return parse_number(v, c.import_max_output_bytes, std::uint64_t{1});
+                       }});
     options.push_back({"job-store",
                        "redis://[[USER]:PASSWORD@]HOST[:PORT][/DB]: /v1/jobs shared by every "
                        "replica through Redis (docs/scaling.md); empty: in this process",
@@ -418,6 +449,10 @@ int main(int argc, char** argv) {
             std::cerr << "halfwayd: --" << name << ": " << error << "\n";
             return server::exit_usage;
         }
+    }
+
+    if (config.importer.empty()) {
+        config.importer = server::default_importer_path();
     }
 
     // llvmpipe sizes its rasteriser thread pool from LP_NUM_THREADS when the first context is

@@ -130,6 +130,9 @@ int run_server(const server_config& config, std::ostream& announce) {
     // A parse still running posts its outcome to the context, which must still exist then.
     state->parsers.stop();
     state->parsers.join();
+    // An import still running ends within --import-timeout-ms: its process is killed then.
+    state->importers.stop();
+    state->importers.join();
 
     if (timed_out) {
         // A job is still running on a worker; joining it could wait forever.

@@ -102,3 +102,12 @@ add_test(NAME scale_out
                  $<TARGET_FILE:halfwayd> ${HALFWAY_REDIS_SERVER})
 # Alone: three daemons and nginx under load, and its kill is timed against renders in flight.
 set_tests_properties(scale_out PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Model bodies of POST /v1/meshes (docs/import.md, "As a mesh upload"): OBJ, STL, PLY and GLB
+# stored and rendered by reference, malformed and hostile models refused with bad_model, and
+# each importer bound (timeout, memory, output, concurrency, a crash, the body limit) through
+# its flag, /healthz answering throughout.
+add_test(NAME mesh_import
+         COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_mesh_import.py
+                 $<TARGET_FILE:halfwayd>)
+set_tests_properties(mesh_import PROPERTIES LABELS integration TIMEOUT 180)

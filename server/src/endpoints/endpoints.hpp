@@ -48,7 +48,8 @@ void post_mesh(const state_ptr& state, const exchange_ptr& request);
 void mesh(const state_ptr& state, const exchange_ptr& request, std::string_view id);
 // Why POST /v1/meshes refuses a body of this Content-Type (415, before the body is read), or
 // nullopt when it takes it. The one list of the upload's media types.
-std::optional<std::string> mesh_media_type_refusal(std::string_view content_type);
+std::optional<std::string> mesh_media_type_refusal(const app_state& state,
+                                                   std::string_view content_type);
 // Keeps a parsed mesh (a JSON body's, or what the importer made of a model file) in the mesh
 // store and makes the answer: 201 with its facts and Location, 200 when the store held it
 // already, 413 too_large when it is past the store's whole budget.
@@ -65,6 +66,13 @@ void default_scene(const exchange_ptr& request);
 // GET/HEAD /errors/{code}: the page of a problem's type URI (error_pages.hpp), 404 for an
 // unknown code.
 void error_page(const exchange_ptr& request, std::string_view code);
+
+// mesh_import.cpp: POST /v1/meshes with a model body of `format` (the importer's "obj", "glb",
+// ...: model_format_of_media_type): imported in a process of its own on an importer thread,
+// then stored as store_mesh stores a JSON mesh; 422 bad_model when the importer refuses the
+// model or a bound stops it. Only when importer_configured().
+void post_model_mesh(const state_ptr& state, const exchange_ptr& request, std::string_view format);
+bool importer_configured(const app_state& state);
 
 // static_endpoint.cpp: a file of --static for GET and HEAD, else 404. Labels the request.
 void static_file_or_not_found(const state_ptr& state, const exchange_ptr& request);

@@ -3,6 +3,7 @@
 #include <halfway/protocol/mesh_store.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http_negotiation.hpp>
+#include <halfway/server/model_import_process.hpp>
 #include <halfway/server/responses.hpp>
 
 #include <exception>
@@ -17,6 +18,9 @@ constexpr std::string_view meshes_prefix = "/v1/meshes/";
 // The body types POST /v1/meshes takes today, for the 415's detail.
 constexpr std::string_view supported_mesh_types =
     "application/json (the scene's explicit mesh: positions and faces or triangles)";
+// And the model files the importer reads (docs/import.md, "As a mesh upload").
+constexpr std::string_view supported_model_types =
+    "model/obj, model/gltf-binary, model/gltf+json, model/stl or application/ply (a model file)";
 
 std::string location_of(std::string_view id) {
     return std::string(meshes_prefix) + std::string(id);
@@ -70,15 +74,25 @@ void post_json_mesh(const state_ptr& state, const exchange_ptr& request) {
 
 } // namespace
 
-std::optional<std::string> mesh_media_type_refusal(std::string_view content_type) {
-    // Model files (model/obj, model/gltf-binary, model/gltf+json, model/stl, application/ply)
-    // come through the importer subprocess, which hands its explicit_mesh to store_mesh; until
-    // it is wired in they are refused here with the rest.
+std::optional<std::string> mesh_media_type_refusal(const app_state& state,
+                                                   std::string_view content_type) {
+    // Model files come through the importer subprocess (mesh_import.cpp), which hands its mesh
+    // to store_mesh; a daemon without an importer takes JSON meshes only.
     if (is_json_media_type(content_type)) {
         return std::nullopt;
     }
-    return "a mesh is sent as " + std::string(supported_mesh_types) + "; got Content-Type '" +
-           std::string(content_type.substr(0, 80)) + "'";
+    const bool imports = importer_configured(state);
+    if (model_format_of_media_type(content_type)) {
+        if (imports) {
+            return std::nullopt;
+        }
+        return "this daemon has no model importer (no --importer, and no halfway-import-worker "
+               "next to halfwayd or in ../tools/): send the mesh as " +
+               std::string(supported_mesh_types);
+    }
+    return "a mesh is sent as " + std::string(supported_mesh_types) +
+           (imports ? " or as " + std::string(supported_model_types) : std::string()) +
+           "; got Content-Type '" + std::string(content_type.substr(0, 80)) + "'";
 }
 
 response store_mesh(app_state& state, protocol::explicit_mesh shape, unsigned version) {
@@ -99,9 +113,13 @@ response store_mesh(app_state& state, protocol::explicit_mesh shape, unsigned ve
 
 void post_mesh(const state_ptr& state, const exchange_ptr& request) {
     const auto content_type = request->message()[http::field::content_type];
-    if (const auto refusal = mesh_media_type_refusal(content_type)) {
+    if (const auto refusal = mesh_media_type_refusal(*state, content_type)) {
         request->respond(problem_response(protocol::error_code::unsupported_media_type, *refusal,
                                           request->version()));
+        return;
+    }
+    if (const auto format = model_format_of_media_type(content_type)) {
+        post_model_mesh(state, request, *format);
         return;
     }
     post_json_mesh(state, request);

@@ -59,6 +59,9 @@ public:
     const renderer::render_cost_model cost_model;
     job_queue queue;
     worker_pool workers;
+    // Each thread waits for one importer process of a model body (config.import_concurrency),
+    // so that the I/O thread and the parsers never do.
+    net::thread_pool importers;
     // Parses, validates and hashes request bodies off the I/O thread (config.parse_threads).
     // Last, so destroyed first: its threads are joined while everything they use still lives.
     net::thread_pool parsers;

@@ -36,6 +36,15 @@ struct server_config {
     std::uint64_t max_queued_bytes = 256ull << 20;
     // Threads that parse, validate and hash request bodies, off the I/O thread.
     unsigned parse_threads = 2;
+    // Model bodies of POST /v1/meshes (docs/import.md, "As a mesh upload"): each is read by the
+    // importer program in a process of its own (model_import_process.hpp), at most
+    // import_concurrency at once, under these bounds. An empty importer: none is found, and
+    // model bodies are 415 (halfwayd fills in default_importer_path()).
+    std::string importer;
+    unsigned import_concurrency = 2;
+    std::chrono::milliseconds import_timeout{30'000};
+    std::uint64_t import_memory_mib = 2048;
+    std::uint64_t import_max_output_bytes = 256ull << 20;
     std::chrono::milliseconds header_timeout{10'000};  // first request: until its headers are in
     std::chrono::milliseconds idle_timeout{30'000};    // keep-alive: until the next headers are in
     std::chrono::milliseconds body_timeout{30'000};    // reading the body once headers are in
