@@ -17,6 +17,7 @@ find_package(ZLIB REQUIRED)
 add_library(halfway_renderer
     src/auto_tessellation.cpp
     src/camera_matrices.cpp
+    src/draw_rules.cpp
     src/egl_platform.cpp
     src/encode.cpp
     src/gl/gl_check.cpp

@@ -6,17 +6,20 @@
 #include <halfway/protocol/transform.hpp>
 #include <halfway/renderer/auto_tessellation.hpp>
 #include <halfway/renderer/camera_matrices.hpp>
+#include <halfway/renderer/draw_rules.hpp>
 #include <halfway/renderer/mesh_builder.hpp>
 #include <halfway/renderer/normal_matrix.hpp>
 #include <halfway/renderer/scene_renderer.hpp>
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <compare>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <list>
 #include <map>
@@ -109,15 +112,6 @@ bool scene_is_opaque(const protocol::scene& scene) {
                        [](const protocol::object& o) { return o.surface.diffuse.a == 1; });
 }
 
-// Depth testing is needed unless nothing can hide anything: no object, or a single plane.
-bool scene_needs_depth(const protocol::scene& scene) {
-    if (scene.objects.empty()) {
-        return false;
-    }
-    return !(scene.objects.size() == 1 &&
-             std::holds_alternative<protocol::plane>(scene.objects.front().shape));
-}
-
 shader_variant variant_of(const protocol::scene& scene, const std::vector<eye_light>& lights,
                           const render_options& options) {
     shader_variant v;
@@ -139,6 +133,7 @@ struct uploaded_mesh {
     GLsizei index_count = 0;
     GLsizei vertex_count = 0;
     glm::dvec3 centre{0};
+    glm::dvec3 half_extent{0}; // of the bounding box around centre, object space
 };
 
 uploaded_mesh upload(const mesh_data& mesh, const stop_predicate& should_stop = {}) {
@@ -152,6 +147,7 @@ uploaded_mesh upload(const mesh_data& mesh, const stop_predicate& should_stop = 
     }
     if (!mesh.positions.empty()) {
         out.centre = low + (high - low) * 0.5;
+        out.half_extent = (high - low) * 0.5;
     }
     std::vector<float> interleaved;
     interleaved.reserve(mesh.positions.size() * 6);
@@ -377,6 +373,32 @@ std::optional<render_target> make_target(const render_target::shape& key, std::s
     return t;
 }
 
+// RGB rows top to bottom from GL's RGBA rows, which run bottom to top: one pass, two pixels
+// at a time (8 bytes read, 6 written, the word's top 2 bytes overwritten by the next store).
+void rgb_rows_top_down(const std::uint8_t* rgba, std::size_t width, std::size_t height,
+                       std::uint8_t* rgb) {
+    static_assert(std::endian::native == std::endian::little, "bytes taken from a word's low end");
+    const std::size_t pairs = width / 2;
+    for (std::size_t y = 0; y < height; ++y) {
+        const std::uint8_t* in = rgba + (height - 1 - y) * width * 4;
+        std::uint8_t* out = rgb + y * width * 3;
+        const bool last_row = y + 1 == height;
+        // The last row's last pair stores 6 bytes exactly: its 8-byte store would run past
+        // the image.
+        const std::size_t word_pairs = last_row && pairs > 0 && width % 2 == 0 ? pairs - 1 : pairs;
+        std::size_t i = 0;
+        for (; i < word_pairs; ++i) {
+            std::uint64_t two = 0;
+            std::memcpy(&two, in + 8 * i, 8);
+            const std::uint64_t packed = (two & 0xFFFFFFu) | ((two >> 8) & 0xFFFFFF000000u);
+            std::memcpy(out + 6 * i, &packed, 8);
+        }
+        for (std::size_t x = 2 * i; x < width; ++x) {
+            std::memcpy(out + 3 * x, in + 4 * x, 3);
+        }
+    }
+}
+
 std::uint8_t quantize(float c) {
     // docs/protocol.md section 8: round(clamp(c, 0, 1) * 255), halves rounding up.
     const float clamped = std::clamp(c, 0.0f, 1.0f);
@@ -390,6 +412,9 @@ struct scene_renderer::impl {
     std::map<shader_variant, gl_program> programs;
     std::map<shader_variant, gl_program> capture_programs;
     std::optional<render_target> target;
+    // glReadPixels' destination, kept between frames: a fresh one each frame is zero-filled
+    // and, once the allocator has handed its pages back, page-faulted in again.
+    std::vector<std::uint8_t> readback_rgba;
     gl_vertex_array vertex_layout;
     std::uint32_t max_samples = 1;
 
@@ -574,6 +599,8 @@ render_result scene_renderer::impl::render(const protocol::scene& scene,
 void scene_renderer::impl::reset_draw_state() {
     glDisable(GL_BLEND);
     glDepthMask(GL_TRUE);
+    glDisable(GL_CULL_FACE);
+    glFrontFace(GL_CCW);
     glBindVertexArray(0);
     glUseProgram(0);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
@@ -597,12 +624,35 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     }
     const bool opaque = scene_is_opaque(scene);
     const bool float_buffer = options.float_samples || !opaque || supersample > 1;
-    // Opaque 8-bit images need no alpha channel at all; translucent ones are composited in
-    // premultiplied float so that dividing by alpha at read-back loses nothing (and averaged
-    // columns are rounded once, at the end).
+    // Opaque 8-bit images are drawn into RGBA8, whose alpha they do not use: llvmpipe stores
+    // GL_RGB8 with four bytes a pixel anyway (the same instructions draw both), and RGBA8 reads
+    // back as a plain copy where RGB8 goes through a per-pixel format conversion (2.1 M
+    // instructions of S1's frame against 0.6 M for the copy and rgb_rows_top_down).
+    // Translucent ones are composited in premultiplied float so that dividing by alpha at
+    // read-back loses nothing (and averaged columns are rounded once, at the end).
+    const double aspect = double(scene.image.width) / double(scene.image.height);
+    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
+
+    // Shared: an entry the cache evicts while this render is under way stays alive for it.
+    std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
+    meshes.reserve(scene.objects.size());
+    std::vector<object_draw> draws;
+    draws.reserve(scene.objects.size());
+    for (const protocol::object& object : scene.objects) {
+        stop.check();
+        bool hit = false;
+        meshes.push_back(geometry_for(object.shape, hit, options.should_stop));
+        ++(hit ? result.geometry_hits : result.geometry_misses);
+        draws.push_back(options.full_pipeline ? object_draw{}
+                                              : plan_object_draw(object, meshes.back()->centre,
+                                                                 meshes.back()->half_extent, view,
+                                                                 scene.view, projection));
+    }
+    const bool depth_test = options.full_pipeline || needs_depth_test(scene, draws);
     const render_target::shape key{scene.image.width * supersample, scene.image.height, gl_samples,
-                                   static_cast<GLenum>(float_buffer ? GL_RGBA32F : GL_RGB8),
-                                   scene_needs_depth(scene)};
+                                   static_cast<GLenum>(float_buffer ? GL_RGBA32F : GL_RGBA8),
+                                   depth_test};
     if (!target || target->key != key) {
         target.reset();
         target = make_target(key, result.error);
@@ -611,9 +661,6 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
             return;
         }
     }
-    const double aspect = double(scene.image.width) / double(scene.image.height);
-    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
-    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
     const std::vector<eye_light> lights = eye_space_lights(scene, view);
     const shader_variant variant = variant_of(scene, lights, options);
 
@@ -644,17 +691,10 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         glBindVertexArray(vertex_layout.id());
         // Opaque objects first in scene order, then the translucent ones back to front by
         // the eye-space depth of their box centre (docs/protocol.md section 2).
-        // Shared: an entry the cache evicts while this render is under way stays alive for it.
-        std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
-        meshes.reserve(scene.objects.size());
         std::vector<std::size_t> order(scene.objects.size());
         std::iota(order.begin(), order.end(), std::size_t{0});
         std::vector<double> depth(scene.objects.size());
         for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-            stop.check();
-            bool hit = false;
-            meshes.push_back(geometry_for(scene.objects[i].shape, hit, options.should_stop));
-            ++(hit ? result.geometry_hits : result.geometry_misses);
             depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i]->centre, 1)).z;
         }
         const auto translucent = [&](std::size_t i) {
@@ -678,6 +718,12 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
             } else {
                 glDisable(GL_BLEND);
                 glDepthMask(GL_TRUE);
+            }
+            if (draws[i].cull_back_faces) {
+                glEnable(GL_CULL_FACE);
+                glFrontFace(draws[i].front_faces_clockwise ? GL_CW : GL_CCW);
+            } else {
+                glDisable(GL_CULL_FACE);
             }
             set_object_uniforms(id, scene, scene.objects[i], mesh, view, projection, lights);
             bind_mesh(vertex_layout.id(), mesh);
@@ -717,6 +763,8 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         }
         glDisable(GL_BLEND);
         glDepthMask(GL_TRUE);
+        glDisable(GL_CULL_FACE);
+        glFrontFace(GL_CCW);
         glBindVertexArray(0);
         glUseProgram(0);
     }
@@ -742,16 +790,11 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     picture.channels = opaque ? 3 : 4;
     const std::size_t row_pixels = key.width; // of the framebuffer: supersample x the image
     if (!float_buffer) {
-        std::vector<std::uint8_t> raw(row_pixels * key.height * 3);
-        glReadPixels(0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, raw.data());
-        // GL's rows run bottom to top; images run top to bottom.
-        picture.samples_8bit.resize(raw.size());
-        const std::size_t row_bytes = row_pixels * 3;
-        for (std::size_t y = 0; y < key.height; ++y) {
-            std::copy_n(raw.begin() + static_cast<std::ptrdiff_t>((key.height - 1 - y) * row_bytes),
-                        row_bytes,
-                        picture.samples_8bit.begin() + static_cast<std::ptrdiff_t>(y * row_bytes));
-        }
+        readback_rgba.resize(row_pixels * key.height * 4);
+        glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, readback_rgba.data());
+        picture.samples_8bit.resize(row_pixels * key.height * 3);
+        rgb_rows_top_down(readback_rgba.data(), row_pixels, key.height,
+                          picture.samples_8bit.data());
     } else {
         std::vector<float> raw(row_pixels * key.height * 4);
         glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, raw.data());

@@ -745,3 +745,87 @@ TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
 }
 
 } // namespace
+
+// renderer/draw_rules.hpp leaves out back faces and the depth test where they cannot change a
+// pixel. Where the rules must not apply (overlapping spheres, a camera inside a sphere, a
+// translucent sphere, a near plane cutting a box, a spindle torus) every 8-bit and float sample
+// is the same as with every face drawn and the depth test on (render_options::full_pipeline).
+// Where they apply (a lone sphere, a mirrored cone, a box under multisampling) so is every
+// sample but the few on the silhouette where the full pipeline's depth test, comparing a front
+// face with the back face it meets there at nearly the same depth, lets the back face through
+// by rounding (3 of the box's 27648): the cut's sample is the front face's.
+TEST_F(SceneRenderer, LeftOutWorkChangesNoPixel) {
+    const std::string light = R"("lights": [{"position": [1, 2, 3, 1]}])";
+    const struct {
+        const char* objects;
+        bool rules_apply;
+    } cases[] = {
+        {R"("objects": [{"mesh": {"sphere": {"slices": 32, "stacks": 16}}, "material": {"diffuse": [1, 0.8, 0], "specular": [1, 1, 1], "shininess": 50}}])",
+         true},
+        {R"("objects": [{"mesh": {"cone": {}}, "transform": [{"scale": [-1, 1, 1]}, {"rotate": {"angle": 30, "axis": [1, 0, 0]}}]}])",
+         true},
+        {R"("image": {"width": 96, "height": 96, "samples": 4}, "objects": [{"mesh": {"box": {}}, "transform": [{"rotate": {"angle": 35, "axis": [1, 2, 0]}}]}])",
+         true},
+        {R"("objects": [{"mesh": {"sphere": {}}, "transform": [{"translate": [-0.3, 0, 0]}], "material": {"diffuse": [1, 0.2, 0.2, 0.7]}},
+                        {"mesh": {"sphere": {}}, "transform": [{"translate": [0.3, 0, 0.2]}], "material": {"diffuse": [0.2, 0.2, 1]}}])",
+         false},
+        {R"("camera": {"eye": [0, 0, 0.5], "at": [0, 0, -1]}, "objects": [{"mesh": {"sphere": {"radius": 2}}}])",
+         false},
+        {R"("objects": [{"mesh": {"sphere": {}}, "material": {"diffuse": [1, 0.8, 0, 0.5]}}])",
+         false},
+        {R"("camera": {"eye": [0, 0, 3], "near": 2.6}, "objects": [{"mesh": {"box": {}}, "transform": [{"rotate": {"angle": 30, "axis": [1, 1, 0]}}]}])",
+         false},
+        {R"("objects": [{"mesh": {"torus": {"major_radius": 0.1, "minor_radius": 0.8, "slices": 12, "stacks": 12}}, "transform": [{"rotate": {"angle": 60, "axis": [1, 0, 0]}}]}])",
+         false},
+    };
+    for (const auto& c : cases) {
+        std::string text = std::string("{") + light + ", " + c.objects + "}";
+        if (text.find("\"image\"") == std::string::npos) {
+            text.insert(1, R"("image": {"width": 128, "height": 128}, )");
+        }
+        const protocol::scene scene = parse(text);
+        for (const bool float_samples : {false, true}) {
+            const auto cut = r().render(scene, {.float_samples = float_samples});
+            const auto full =
+                r().render(scene, {.float_samples = float_samples, .full_pipeline = true});
+            ASSERT_TRUE(cut.picture && full.picture) << cut.error << full.error;
+            const renderer::image& a = *cut.picture;
+            const renderer::image& b = *full.picture;
+            ASSERT_EQ(a.sample_count(), b.sample_count());
+            const auto sample = [&](const renderer::image& im, std::size_t i) {
+                return float_samples ? double(im.samples_float[i]) : double(im.samples_8bit[i]);
+            };
+            // A pixel of the silhouette: it or one of its 8 neighbours shows the (black)
+            // background in the full pipeline's image.
+            const auto on_silhouette = [&](std::size_t x, std::size_t y) {
+                for (std::size_t v = y > 0 ? y - 1 : 0;
+                     v <= std::min<std::size_t>(y + 1, b.height - 1); ++v) {
+                    for (std::size_t u = x > 0 ? x - 1 : 0;
+                         u <= std::min<std::size_t>(x + 1, b.width - 1); ++u) {
+                        bool background = true;
+                        for (std::size_t k = 0; k < 3; ++k) {
+                            background =
+                                background && sample(b, (v * b.width + u) * b.channels + k) == 0;
+                        }
+                        if (background) {
+                            return true;
+                        }
+                    }
+                }
+                return false;
+            };
+            std::size_t differ = 0;
+            for (std::size_t i = 0; i < a.sample_count(); ++i) {
+                if (sample(a, i) == sample(b, i)) {
+                    continue;
+                }
+                ++differ;
+                const std::size_t pixel = i / a.channels;
+                EXPECT_TRUE(c.rules_apply && on_silhouette(pixel % a.width, pixel / a.width))
+                    << text << ": sample " << i << " is " << sample(a, i) << ", " << sample(b, i)
+                    << " with every face and the depth test";
+            }
+            EXPECT_LE(differ, 8u) << text;
+        }
+    }
+}

@@ -38,6 +38,11 @@ struct render_options {
     // could not be interrupted at all. Smaller objects, and every object when should_stop is
     // empty or this is 0, are drawn in one call.
     std::uint32_t draw_batch_triangles = default_draw_batch_triangles;
+    // Every object drawn with the depth test on and no face culled, whatever the scene: the
+    // reference that the work renderer/draw_rules.hpp leaves out is checked against (the same
+    // pixels, but for the few silhouette samples where this path's depth test lets a back face
+    // through by rounding); the product never sets it.
+    bool full_pipeline = false;
 
     // Of the standard benchmark scenes (bench/standard_scenes.hpp) S3 is drawn in 13 batches
     // and S4 in 4; docs/daemon.md has the measured stop latency and cost.
