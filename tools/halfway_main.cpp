@@ -72,8 +72,9 @@ void print_usage(std::ostream& out) {
            "  --server URL  render through the halfwayd at URL (http://HOST:PORT) with\n"
            "                POST /v1/render instead of here; the daemon's limits apply\n"
            "  --server-timeout-ms N  the most one render through --server may take (60000)\n"
-           "  --format F    png (default), exr (float colour, unclamped) or tiff; without it\n"
-           "                the extension of OUT decides\n"
+           "  --format F    png (default), exr (float colour, unclamped), tiff, jpeg or webp\n"
+           "                (lossy, at the scene's output.quality); without it the extension\n"
+           "                of OUT decides (.jpg is jpeg, .tif tiff)\n"
            "  --verbose     print the GL renderer and the stage timings on stderr\n"
            "  --egl-device D  auto (default: a GPU if there is one, else Mesa surfaceless),\n"
            "                surfaceless, an EGL device index, or a DRM node such as\n"
@@ -213,7 +214,9 @@ std::optional<renderer::image_format> format_of_path(const std::string& path) {
     std::string extension = path.substr(dot + 1);
     std::transform(extension.begin(), extension.end(), extension.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return renderer::format_from_name(extension == "tif" ? "tiff" : extension);
+    return renderer::format_from_name(extension == "tif"   ? "tiff"
+                                      : extension == "jpg" ? "jpeg"
+                                                           : extension);
 }
 
 // One scene to render and where its image goes.
@@ -310,8 +313,8 @@ public:
             return exit_render_failed;
         }
         const auto encode_start = std::chrono::steady_clock::now();
-        const auto encoded =
-            renderer::encode(*rendered.picture, format, parsed.value->output.compression);
+        const auto encoded = renderer::encode(*rendered.picture, format, parsed.value->output,
+                                              parsed.value->image.background);
         const double encode_ms = milliseconds_since(encode_start);
         if (!encoded.error.empty()) {
             std::cerr << "halfway render: " << encoded.error << "\n";
@@ -416,7 +419,7 @@ int render(const std::vector<std::string>& args) {
             format = renderer::format_from_name(args[++i]);
             if (!format) {
                 std::cerr << "halfway render: unknown format '" << args[i]
-                          << "' (png, exr or tiff)\n";
+                          << "' (png, exr, tiff, jpeg or webp)\n";
                 return exit_usage;
             }
         } else if (arg == "--egl-device" && has_value) {

@@ -350,7 +350,10 @@ window.addEventListener("hashchange", () => {
   if (shared) useScene(shared);
 });
 
-const EXTENSIONS = { "image/png": "png", "image/x-exr": "exr", "image/tiff": "tif" };
+const EXTENSIONS = {
+  "image/png": "png", "image/x-exr": "exr", "image/tiff": "tif", "image/jpeg": "jpg",
+  "image/webp": "webp",
+};
 $("download").addEventListener("click", async () => {
   const type = $("format").value;
   let blob = type === "image/png" && frameText === sceneText() ? frameBlob : null;

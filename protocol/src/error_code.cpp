@@ -104,10 +104,10 @@ constexpr std::array table{
     // {"mesh": {"ref": ...}} names a mesh the store does not hold: the client uploads it
     // again, which is why this is its own code and not invalid_value.
     error_code_info{error_code::unknown_mesh, "unknown_mesh", "Unknown mesh", 400,
-                    "The scene names a mesh by reference ({\"ref\": \"sha256:...\"}, at "
-                    "pointer) that the daemon's mesh store does not hold: never uploaded, "
-                    "deleted, or evicted to make room (it is byte-bounded, least recently used "
-                    "first).",
+                    "The scene names a mesh by reference (a mesh object with only ref, "
+                    "sha256:..., at pointer) that the daemon's mesh store does not hold: never "
+                    "uploaded, deleted, or evicted to make room (it is byte-bounded, least "
+                    "recently used first).",
                     "POST the mesh to /v1/meshes again (the same mesh gets the same id) and "
                     "resend the scene, or send the mesh inline."},
     // A model body of POST /v1/meshes that the importer process refused, or that made it pass

@@ -36,10 +36,10 @@ constexpr std::array format_order{image_format::png, image_format::exr, image_fo
 // --lossy; docs/performance.md, "JPEG and WebP").
 constexpr std::uint32_t default_jpeg_quality = 90;
 constexpr std::uint32_t default_webp_quality = 80;
-// - JPEG: libjpeg-turbo directly (OpenImageIO's writer is the same library, 1.05 to 1.3 times
+// - JPEG: libjpeg-turbo directly (OpenImageIO's writer is the same library, 1.05 to 1.4 times
 //   the time). Chroma at every pixel from quality 90 up (as libvips does), halved below: on the
 //   saturated edges of a lit sphere 4:2:0 leaves errors up to 97..137 of 255 at quality 90,
-//   4:4:4 45..49, and halves the mean error, for 1.5 times the bytes (S1: 21 KB, 0.46 of PNG
+//   4:4:4 45..49, and halves the mean error, for 1.6 times the bytes (S1: 21 KB, 0.46 of PNG
 //   fast) and 1.6 times the time (S1 0.75 ms, S4 12 ms).
 // - WebP: libwebp's method 0: OpenImageIO's writer asks for method 6, 15 ms on S1 and 204 ms on
 //   S4; method 0 takes 2.8 and 36 ms for files 1.3 times the size, method 2 4.7 and 63 ms.

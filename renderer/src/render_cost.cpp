@@ -147,7 +147,7 @@ sample_split split_samples(std::uint32_t samples, std::uint32_t msaa_samples) {
 // model") has the run's table and error. The zeros are terms the non-negative fit found no
 // cost in beyond what the others already carry. JPEG and WebP came later and are not in that
 // fit: their coefficients are the CPU time per million pixels of bench_png_encoders --lossy at
-// the defaults (JPEG 90 4:4:4: 2.9 ms on S1 and S4; WebP 80 method 0: 8.5 to 10.8 ms), until a
+// the defaults (JPEG 90 4:4:4: 2.9 ms on S1 and S4; WebP 80 method 0: 8.6 to 10.6 ms), until a
 // refit (cost_fit.cpp lists both formats).
 render_cost_model::render_cost_model()
     : fixed_ms(0), per_object_ms(0.0015), per_megapixel_ms(0), per_mega_msaa_pixel_ms(56.33),

@@ -81,9 +81,6 @@ bool is_json_media_type(std::string_view content_type) {
 
 namespace {
 
-constexpr std::array supported_formats{renderer::image_format::png, renderer::image_format::exr,
-                                       renderer::image_format::tiff};
-
 struct format_score {
     double q = -1; // -1: no range matched
     int specificity = -1;
@@ -91,8 +88,9 @@ struct format_score {
 
 // Each supported format's q under `accept` (not empty), from its most specific matching range
 // (RFC 9110 12.5.1).
-std::array<format_score, supported_formats.size()> score_formats(std::string_view accept) {
-    std::array<format_score, supported_formats.size()> scores{};
+std::vector<format_score> score_formats(std::string_view accept) {
+    const auto supported_formats = renderer::all_formats();
+    std::vector<format_score> scores(supported_formats.size());
     for (const std::string_view element : split(accept, ',')) {
         if (element.empty()) {
             continue;
@@ -124,6 +122,7 @@ std::optional<renderer::image_format> negotiate_format(std::string_view accept) 
     if (trim(accept).empty()) {
         return renderer::image_format::png;
     }
+    const auto supported_formats = renderer::all_formats();
     const auto scores = score_formats(accept);
     std::optional<std::size_t> best;
     for (std::size_t i = 0; i < supported_formats.size(); ++i) {
@@ -145,6 +144,7 @@ bool accepts(std::string_view accept, renderer::image_format format) {
     if (trim(accept).empty()) {
         return true;
     }
+    const auto supported_formats = renderer::all_formats();
     const auto scores = score_formats(accept);
     for (std::size_t i = 0; i < supported_formats.size(); ++i) {
         if (supported_formats[i] == format) {
@@ -154,12 +154,24 @@ bool accepts(std::string_view accept, renderer::image_format format) {
     return false;
 }
 
+std::string supported_media_types() {
+    std::string text;
+    for (const auto format : renderer::all_formats()) {
+        text += text.empty() ? "" : ", ";
+        text += renderer::media_type(format);
+    }
+    return text;
+}
+
 std::string make_etag(std::string_view content_hash, renderer::image_format format,
-                      std::string_view renderer_version) {
+                      std::optional<std::uint32_t> quality, std::string_view renderer_version) {
     std::string tag = "\"";
     tag += content_hash;
     tag += ';';
     tag += renderer::format_name(format);
+    if (quality) {
+        tag += "-q" + std::to_string(*quality);
+    }
     tag += ';';
     tag += renderer_version;
     tag += '"';

@@ -489,8 +489,8 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                             throw std::runtime_error("the encoder failed on purpose "
                                                      "(--inject-encode-fault-every)");
                         }
-                        auto encoded =
-                            renderer::encode(*picture, job->format, job->scene.output.compression);
+                        auto encoded = renderer::encode(*picture, job->format, job->scene.output,
+                                                        job->scene.image.background);
                         outcome.encode_ms = milliseconds_since(encode_start);
                         if (encoded.error.empty()) {
                             outcome.bytes = std::move(encoded.bytes);

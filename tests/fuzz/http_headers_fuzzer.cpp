@@ -30,8 +30,7 @@ namespace renderer = halfway::renderer;
 namespace server = halfway::server;
 using halfway::fuzz::require;
 
-constexpr std::array formats{renderer::image_format::png, renderer::image_format::exr,
-                             renderer::image_format::tiff};
+const auto formats = renderer::all_formats();
 
 bool is_blank(std::string_view text) {
     return text.find_first_not_of(" \t") == std::string_view::npos;
@@ -108,10 +107,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string_view input(reinterpret_cast<const char*>(data), size);
     const auto newline = input.find('\n');
     const std::string_view value = input.substr(0, newline);
-    const std::string etag = newline == std::string_view::npos
-                                 ? server::make_etag("sha256:" + std::string(64, '0'),
-                                                     renderer::image_format::png, "halfway-0.1.0")
-                                 : std::string(input.substr(newline + 1));
+    const std::string etag =
+        newline == std::string_view::npos
+            ? server::make_etag("sha256:" + std::string(64, '0'), renderer::image_format::png,
+                                std::nullopt, "halfway-0.1.0")
+            : std::string(input.substr(newline + 1));
 
     check_accept(value);
     check_media_type(value);

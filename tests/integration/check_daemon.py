@@ -6,7 +6,7 @@ usage: check_daemon.py HALFWAYD HALFWAY
 Starts build/server/halfwayd --port 0 (several times, with different limits), reads the
 "listening on http://ADDR:PORT" line and checks every endpoint and status of the daemon slice
 (docs/daemon.md): /healthz, /readyz, /v1/info, /v1/scene.schema.json, POST /v1/render with
-Accept negotiation, ETag and If-None-Match, Server-Timing, the problem documents of 400, 404,
+Accept negotiation (JPEG and WebP decoded by Pillow, python3-pil), ETag and If-None-Match, Server-Timing, the problem documents of 400, 404,
 405, 406, 413, 415 and 431, Expect: 100-continue, keep-alive, queue_full with Retry-After,
 SIGTERM with a job in flight, concurrent clients each getting the bytes `halfway render`
 writes for the same scene, /metrics (parsed line by line, counters moved by exactly what the
@@ -579,10 +579,12 @@ def check_basics(daemon, halfway, default_scene, scratch):
     status, headers, body = daemon.render(default_scene, {"Accept": "image/x-exr"})
     check(status == 200 and headers.get("content-type") == "image/x-exr", "Accept image/x-exr")
     check(body[:4] == b"\x76\x2f\x31\x01", "EXR magic number")
-    status, headers, body = daemon.render(default_scene, {"Accept": "image/webp, */*;q=0.1"})
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/gif, */*;q=0.1"})
     check(status == 200 and headers.get("content-type") == "image/png", "*/* fallback is PNG")
-    status, headers, body = daemon.render(default_scene, {"Accept": "image/webp"})
-    problem(status, headers, body, 406, "not_acceptable", "Accept image/webp")
+    status, headers, body = daemon.render(default_scene, {"Accept": "image/gif"})
+    document = problem(status, headers, body, 406, "not_acceptable", "Accept image/gif")
+    check("image/jpeg" in document.get("detail", "") and "image/webp" in document.get("detail", ""),
+          "406 lists JPEG and WebP", document.get("detail"))
     status, headers, body = daemon.render(default_scene, {"Accept": "image/png;q=0"})
     problem(status, headers, body, 406, "not_acceptable", "Accept image/png;q=0")
 
@@ -697,6 +699,62 @@ def check_basics(daemon, halfway, default_scene, scratch):
     check(re.search(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z "
                     r"POST /v1/render 200 [0-9.]+ ms id=check-daemon-1$", log, re.M) is not None,
           "request log line")
+
+
+def decoded_size(body, what):
+    """(width, height, mode) of an image as Pillow (python3-pil, an independent decoder) reads it."""
+    import io
+    from PIL import Image
+    try:
+        with Image.open(io.BytesIO(body)) as picture:
+            picture.load()
+            return picture.width, picture.height, picture.mode
+    except Exception as error:  # noqa: BLE001 - any decoder failure is this check's failure
+        check(False, f"{what}: decodes", repr(error))
+        return None
+
+
+def check_lossy_formats(daemon, default_scene):
+    """Accept: image/jpeg and image/webp, output.quality and its ETag (docs/protocol.md 1, 8)."""
+    scene = json.loads(default_scene)
+    width, height = scene["image"]["width"], scene["image"]["height"]
+    tags = {}
+    for media_type, magic, name in (("image/jpeg", lambda b: b[:3] == b"\xff\xd8\xff", "jpeg"),
+                                    ("image/webp", lambda b: b[:4] == b"RIFF" and
+                                     b[8:12] == b"WEBP", "webp")):
+        status, headers, body = daemon.render(default_scene, {"Accept": media_type})
+        check(status == 200 and headers.get("content-type") == media_type and magic(body),
+              f"Accept {media_type}: its type and magic", f"{status} {headers.get('content-type')}")
+        check(decoded_size(body, media_type) == (width, height, "RGB"),
+              f"{media_type}: decodes to the scene's size, RGB for an opaque scene")
+        tags[name] = headers.get("etag", "")
+        check(f";{name}-q" in tags[name], f"{media_type}: the ETag names the quality", tags[name])
+        lower = dict(scene, output={"quality": 20})
+        status, headers, small = daemon.render(json.dumps(lower), {"Accept": media_type})
+        check(status == 200 and len(small) < len(body), f"{media_type}: quality 20 is smaller",
+              f"{len(small)} vs {len(body)}")
+        tags[name + "20"] = headers.get("etag", "")
+    png_tag = daemon.render(default_scene)[1].get("etag", "")
+    check(len({png_tag, *tags.values()}) == 1 + len(tags),
+          "ETags differ between formats and qualities", [png_tag, *tags.values()])
+    explicit = dict(scene, output={"quality": 90})
+    check(daemon.render(json.dumps(explicit), {"Accept": "image/jpeg"})[1].get("etag") ==
+          tags["jpeg"], "JPEG: quality 90 written out is the default's ETag")
+    check(daemon.render(json.dumps(dict(scene, output={"quality": 5})))[1].get("etag") == png_tag,
+          "PNG: the ETag ignores output.quality")
+    translucent = dict(scene, image=dict(scene["image"], background=[0.2, 0.3, 0.4, 0.5]))
+    status, headers, body = daemon.render(json.dumps(translucent), {"Accept": "image/webp"})
+    check(status == 200 and decoded_size(body, "translucent webp") == (width, height, "RGBA"),
+          "WebP keeps alpha where PNG has it")
+    status, headers, body = daemon.render(json.dumps(translucent), {"Accept": "image/jpeg"})
+    check(status == 200 and decoded_size(body, "translucent jpeg") == (width, height, "RGB"),
+          "JPEG of a translucent scene: composited, no alpha")
+    for bad, code in ((0, "invalid_value"), (101, "invalid_value"), ("high", "wrong_type")):
+        document = problem(*daemon.render(json.dumps(dict(scene, output={"quality": bad})),
+                                          {"Accept": "image/jpeg"}),
+                           400, code, f"output.quality {bad!r}")
+        check(document.get("pointer") == "/output/quality", f"output.quality {bad!r}: pointer",
+              document.get("pointer"))
 
 
 def check_body_limit_and_workers(binary, halfway, default_scene, scratch):
@@ -888,6 +946,18 @@ def check_jobs(binary, halfway, default_scene, scratch):
         status, headers, body = daemon.request("GET", f"/v1/jobs/{document.get('id')}/image")
         check(status == 200 and headers.get("content-type") == "image/x-exr" and
               body[:4] == b"\x76\x2f\x31\x01", "jobs: the EXR image", status)
+        status, _, document = post_job(daemon, default_scene, {"Accept": "image/webp"})
+        webp = wait_for_job(daemon, document.get("id", ""))
+        check(webp.get("media_type") == "image/webp", "jobs: Accept at POST picks WebP", webp)
+        status, headers, body = daemon.request("GET", f"/v1/jobs/{document.get('id')}/image")
+        check(status == 200 and headers.get("content-type") == "image/webp" and
+              body[8:12] == b"WEBP" and decoded_size(body, "job webp") is not None,
+              "jobs: the WebP image", status)
+        check(headers.get("etag") == daemon.render(default_scene, {"Accept": "image/webp"})[1]
+              .get("etag"), "jobs: the WebP's ETag is /v1/render's")
+        problem(*daemon.request("GET", f"/v1/jobs/{document.get('id')}/image",
+                                headers={"Accept": "image/png"}),
+                406, "not_acceptable", "jobs: Accept image/png on a WebP job")
 
         # 409 while the job waits; DELETE of a queued job: cancelled, never rendered, 404 image.
         before = scrape(daemon, "jobs before cancel")
@@ -1533,6 +1603,7 @@ def main():
         daemon = Daemon(binary, "--workers=1")
         try:
             check_basics(daemon, halfway, default_scene, scratch)
+            check_lossy_formats(daemon, default_scene)
             check_shading_error_header(daemon, default_scene)
         finally:
             check(daemon.stop() == 0, "daemon exits 0 on SIGTERM")

@@ -84,6 +84,12 @@ def check_render(client, default_scene, scratch):
     tiff = client.render(default_scene, format="tiff")
     check(tiff.media_type == "image/tiff" and tiff[:2] in (b"II", b"MM"),
           "render: format='tiff' asks for and gets a TIFF", tiff.media_type)
+    jpeg = client.render(default_scene, format="jpeg")
+    check(jpeg.media_type == "image/jpeg" and jpeg[:3] == b"\xff\xd8\xff",
+          "render: format='jpeg' asks for and gets a JPEG", jpeg.media_type)
+    webp = client.render(default_scene, format="webp")
+    check(webp.media_type == "image/webp" and webp[8:12] == b"WEBP",
+          "render: format='webp' asks for and gets a WebP", webp.media_type)
 
     error = expect_error(lambda: client.render(BAD_ATTENUATION), 400, "invalid_value",
                          "render: zero attenuation")

@@ -190,7 +190,7 @@ def parser() -> argparse.ArgumentParser:
 
     def scene_options(command: argparse.ArgumentParser) -> None:
         command.add_argument("--format", default="png",
-                             help="png (default), exr, tiff, or a media type")
+                             help="png (default), exr, tiff, jpeg, webp, or a media type")
         command.add_argument("--deadline-ms", type=int, default=None,
                              help="Halfway-Deadline-Ms: queue wait plus render")
 

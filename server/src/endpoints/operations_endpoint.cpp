@@ -13,8 +13,7 @@ namespace {
 
 nlohmann::json media_types_json() {
     nlohmann::json types = nlohmann::json::array();
-    for (const auto format :
-         {renderer::image_format::png, renderer::image_format::exr, renderer::image_format::tiff}) {
+    for (const auto format : renderer::all_formats()) {
         types.push_back(renderer::media_type(format));
     }
     return types;

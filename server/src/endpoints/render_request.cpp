@@ -39,8 +39,9 @@ parse_result parse_and_price(app_state& state, const exchange& request,
                 .refusal = problem_response(std::span(&fault, 1), version)};
     }
     render_request accepted;
-    accepted.etag =
-        make_etag(protocol::content_hash(*parsed.value), format, app_state::renderer_version());
+    accepted.etag = make_etag(protocol::content_hash(*parsed.value), format,
+                              renderer::effective_quality(format, parsed.value->output),
+                              app_state::renderer_version());
     accepted.scene = std::move(*parsed.value);
     accepted.format = format;
     accepted.deadline = deadline;
@@ -63,9 +64,9 @@ void accept_render_request(const state_ptr& state, const exchange_ptr& request,
     }
     const auto format = negotiate_format(message[http::field::accept]);
     if (!format) {
-        request->respond(
-            problem_response(protocol::error_code::not_acceptable,
-                             "supported media types: image/png, image/x-exr, image/tiff", version));
+        request->respond(problem_response(protocol::error_code::not_acceptable,
+                                          "supported media types: " + supported_media_types(),
+                                          version));
         return;
     }
     const std::uint32_t deadline_limit = state->config.limits.deadline_ms;

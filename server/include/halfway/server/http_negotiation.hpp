@@ -16,18 +16,23 @@ namespace halfway::server {
 bool is_json_media_type(std::string_view content_type);
 
 // The output format an Accept value asks for: the supported type with the highest q, a more
-// specific range winning ties (image/tiff over */*), then png, exr, tiff in that order. An
-// absent or empty Accept is png. nullopt: nothing supported is acceptable (406).
+// specific range winning ties (image/tiff over */*), then png, exr, tiff, jpeg, webp in that
+// order. An absent or empty Accept is png. nullopt: nothing supported is acceptable (406).
 std::optional<renderer::image_format> negotiate_format(std::string_view accept);
 
 // Whether `accept` allows `format` (q > 0); an absent or empty Accept allows anything. For a
 // stored result, whose format was chosen when the job was posted.
 bool accepts(std::string_view accept, renderer::image_format format);
 
-// The strong entity tag of a render: the canonical scene hash, the output format and the
-// renderer version, quoted: "sha256:...;png;halfway-0.1.0".
+// The media types negotiate_format can choose, comma-separated: the 406's detail.
+std::string supported_media_types();
+
+// The strong entity tag of a render: the canonical scene hash, the output format with the
+// quality a lossy one encodes with (renderer::effective_quality; the content hash leaves
+// output.quality out, so that a PNG's tag does not depend on it), and the renderer version,
+// quoted: "sha256:...;png;halfway-0.1.0", "sha256:...;jpeg-q90;halfway-0.1.0".
 std::string make_etag(std::string_view content_hash, renderer::image_format format,
-                      std::string_view renderer_version);
+                      std::optional<std::uint32_t> quality, std::string_view renderer_version);
 
 // Whether an If-None-Match value matches `etag` (weak comparison, as RFC 9110 13.1.2 asks:
 // W/ prefixes are ignored; "*" matches anything).
