@@ -22,6 +22,10 @@ the bound (at concurrency 4 and at the best concurrency) and open-loop p99 over 
       closed loop 4, 8 and 16 and its open loop at 70% of it (p99 / p50). The same bench_load
       (--build's) drives both; both daemons get the same flags (--workers, --result-cache-bytes,
       which every build since issue 6 has) and LP_NUM_THREADS.
+  bench/load.py --cpu-per-request [--scenes s1,s2,s4]
+      the daemon's CPU time (every thread) per answer at closed loop 4, rendered (no cache) and
+      answered from the result cache (one scene repeated): what a request costs besides its
+      frame (docs/performance.md, "Beyond this machine").
 
 The daemon runs with --result-cache-bytes=0; requests differ anyway (bench/standard_scenes.hpp).
 """
@@ -33,6 +37,7 @@ import re
 import statistics
 import subprocess
 import sys
+import urllib.request
 
 import halfwayd_process
 
@@ -53,19 +58,25 @@ def bound(build, scene, workers, lp, seconds, runs):
 
 
 class Daemon:
-    def __init__(self, build, workers, lp, extra=()):
+    def __init__(self, build, workers, lp, extra=(), result_cache_bytes=0):
         self.process, self.port = halfwayd_process.start(
             os.path.join(build, "server", "halfwayd"), "--workers", str(workers),
-            "--result-cache-bytes=0", *extra, env=environment(lp))
+            f"--result-cache-bytes={result_cache_bytes}", *extra, env=environment(lp))
+
+    def cpu_seconds(self):
+        """User + system CPU time of the daemon so far, all its threads (llvmpipe's included)."""
+        with open(f"/proc/{self.process.pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def close(self):
         self.process.terminate()
         self.process.wait(30)
 
 
-def load(build, port, scene, seconds, closed=None, rate=None):
+def load(build, port, scene, seconds, closed=None, rate=None, extra=()):
     command = [os.path.join(build, "bench", "bench_load"), "--port", str(port), "--scene", scene,
-               "--seconds", str(seconds), "--warmup", "0.5"]
+               "--seconds", str(seconds), "--warmup", "0.5", *extra]
     command += ["--closed", str(closed)] if closed else ["--rate", f"{rate:.3f}"]
     return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
 
@@ -234,6 +245,46 @@ def compare(arguments):
     return 0 if not failures else 1
 
 
+def render_answers(port):
+    """halfway_http_requests_total of /v1/render, every status, from the daemon's /metrics."""
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=10) as answer:
+        text = answer.read().decode()
+    return sum(float(line.rsplit(" ", 1)[1]) for line in text.splitlines()
+               if line.startswith("halfway_http_requests_total{") and 'route="/v1/render"' in line)
+
+
+def cpu_per_request(arguments):
+    """The daemon's CPU time per answer at closed loop 4: every request a new scene with the
+    result cache off (rendered), and one scene repeated with the cache on (answered from
+    memory: the request's HTTP, parse, hash and the write of the PNG, no frame)."""
+    print(f"halfwayd --workers {arguments.workers}, LP_NUM_THREADS={arguments.lp}, closed loop 4,"
+          f" medians of {arguments.runs} runs of {arguments.seconds} s; the daemon's CPU time "
+          f"(user + system, every thread) per /v1/render answer\n")
+    print("| scene | rendered: req/s | rendered: CPU ms / answer | from the result cache: "
+          "req/s | from the cache: CPU ms / answer |")
+    print("|---|---|---|---|---|")
+    for scene in arguments.scenes.split(","):
+        row = []
+        for cache_bytes, extra in ((0, ()), (256 << 20, ("--vary", "none"))):
+            daemon = Daemon(arguments.build, arguments.workers, arguments.lp,
+                            result_cache_bytes=cache_bytes)
+            try:
+                throughputs, costs = [], []
+                for _ in range(arguments.runs):
+                    cpu, answers = daemon.cpu_seconds(), render_answers(daemon.port)
+                    result = load(arguments.build, daemon.port, scene, arguments.seconds, 4,
+                                  extra=extra)
+                    costs.append((daemon.cpu_seconds() - cpu) * 1000 /
+                                 (render_answers(daemon.port) - answers))
+                    throughputs.append(result["throughput"])
+            finally:
+                daemon.close()
+            row += [statistics.median(throughputs), statistics.median(costs)]
+        print(f"| {scene.upper()} | {row[0]:.1f} | {row[1]:.2f} | {row[2]:.1f} | {row[3]:.3f} |",
+              flush=True)
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -246,18 +297,21 @@ def main():
     parser.add_argument("--sweep", action="store_true")
     parser.add_argument("--baseline", metavar="BUILD_DIR",
                         help="compare this build's halfwayd with BUILD_DIR's (see above)")
-    parser.add_argument("--scenes", default="s1,s2,s4", help="--baseline: the scenes compared")
+    parser.add_argument("--scenes", default="s1,s2,s4",
+                        help="--baseline, --cpu-per-request: the scenes measured")
+    parser.add_argument("--cpu-per-request", action="store_true",
+                        help="the daemon's CPU time per answer, rendered and from the cache")
     parser.add_argument("--configs", default="1x1,1x2,2x1,2x2,3x1,3x2,4x1,4x2",
                         help="--sweep: WORKERSxLP_NUM_THREADS pairs")
     arguments = parser.parse_args()
     if arguments.sweep:
         sweep(arguments)
         return 0
-    if arguments.baseline:
+    if arguments.baseline or arguments.cpu_per_request:
         unknown = set(arguments.scenes.split(",")) - {"s1", "s2", "s3", "s4"}
         if unknown:
             parser.error(f"--scenes: unknown {', '.join(sorted(unknown))} (s1, s2, s3, s4)")
-        return compare(arguments)
+        return compare(arguments) if arguments.baseline else cpu_per_request(arguments)
     return report(arguments)
 
 
