@@ -402,6 +402,10 @@ def check(arguments):
                     mismatched[key] = (os.path.join(work, group), name, partial)
         if mismatched:
             write_mismatches(arguments, groups, mismatched, work, failures)
+        renderer = renderer_description(arguments.halfway, work) if failures else None
+    if renderer and renderer != manifest["renderer"]:
+        print(f"NOTE this build renders with {renderer}; the manifest was made with "
+              f"{manifest['renderer']}: another rasteriser may round differently")
     for key in unknown:
         print(f"{key}: not in the manifest (new since it was made): not compared")
     for failure in failures:
