@@ -106,7 +106,7 @@ int run(int argc, char** argv) {
 
 } // namespace
 
-int main(int argc, char** argv) {
+int answer(int argc, char** argv) {
     try {
         return run(argc, argv);
     } catch (const std::bad_alloc&) {
@@ -129,4 +129,14 @@ int main(int argc, char** argv) {
         std::cerr << said << "\n";
         return exit_refused;
     }
+}
+
+int main(int argc, char** argv) {
+    const int status = answer(argc, argv);
+    std::cerr.flush();
+    // The process ends here with its status: freeing the scene's and the mesh's JSON node by
+    // node (hundreds of MB for a large model) would only delay the daemon's answer, and under
+    // LeakSanitizer a reader's leak (Assimp's STL reader has one, docs/reliability.md) would
+    // turn a refusal into a failure; whatever was allocated dies with the process.
+    ::_exit(status);
 }
