@@ -644,10 +644,14 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         bool hit = false;
         meshes.push_back(geometry_for(object.shape, hit, options.should_stop));
         ++(hit ? result.geometry_hits : result.geometry_misses);
-        draws.push_back(options.full_pipeline ? object_draw{}
-                                              : plan_object_draw(object, meshes.back()->centre,
-                                                                 meshes.back()->half_extent, view,
-                                                                 scene.view, projection));
+        object_draw draw;
+        if (!options.full_pipeline) {
+            draw = plan_object_draw(object, meshes.back()->centre, meshes.back()->half_extent, view,
+                                    scene.view, projection);
+            draw.cull_back_faces = draw.cull_back_faces && options.cull_back_faces;
+            draw.front_faces_clockwise = draw.front_faces_clockwise && options.cull_back_faces;
+        }
+        draws.push_back(draw);
     }
     const bool depth_test = options.full_pipeline || needs_depth_test(scene, draws);
     const render_target::shape key{scene.image.width * supersample, scene.image.height, gl_samples,

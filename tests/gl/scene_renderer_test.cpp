@@ -747,13 +747,15 @@ TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
 } // namespace
 
 // renderer/draw_rules.hpp leaves out back faces and the depth test where they cannot change a
-// pixel. Where the rules must not apply (overlapping spheres, a camera inside a sphere, a
-// translucent sphere, a near plane cutting a box, a spindle torus) every 8-bit and float sample
-// is the same as with every face drawn and the depth test on (render_options::full_pipeline).
-// Where they apply (a lone sphere, a mirrored cone, a box under multisampling) so is every
-// sample but the few on the silhouette where the full pipeline's depth test, comparing a front
-// face with the back face it meets there at nearly the same depth, lets the back face through
-// by rounding (3 of the box's 27648): the cut's sample is the front face's.
+// pixel. By default (no culling; the depth test left out only for translucent-only scenes)
+// every 8-bit and float sample is the same as with every face drawn and the depth test on
+// (render_options::full_pipeline). With cull_back_faces, where the rules must not apply
+// (overlapping spheres, a camera inside a sphere, a translucent sphere, a near plane cutting a
+// box, a spindle torus) so is every sample; where they apply (a lone sphere, a mirrored cone, a
+// box under multisampling) so is every sample but the few on the silhouette where the full
+// pipeline's depth test, comparing a front face with the back face it meets there at nearly the
+// same depth, lets the back face through by rounding (3 of the box's 27648): the culled
+// image's sample is the front face's.
 TEST_F(SceneRenderer, LeftOutWorkChangesNoPixel) {
     const std::string light = R"("lights": [{"position": [1, 2, 3, 1]}])";
     const struct {
@@ -785,10 +787,15 @@ TEST_F(SceneRenderer, LeftOutWorkChangesNoPixel) {
         }
         const protocol::scene scene = parse(text);
         for (const bool float_samples : {false, true}) {
-            const auto cut = r().render(scene, {.float_samples = float_samples});
+            const auto plain = r().render(scene, {.float_samples = float_samples});
+            const auto cut =
+                r().render(scene, {.float_samples = float_samples, .cull_back_faces = true});
             const auto full =
                 r().render(scene, {.float_samples = float_samples, .full_pipeline = true});
-            ASSERT_TRUE(cut.picture && full.picture) << cut.error << full.error;
+            ASSERT_TRUE(plain.picture && cut.picture && full.picture)
+                << plain.error << cut.error << full.error;
+            EXPECT_EQ(plain.picture->samples_8bit, full.picture->samples_8bit) << text;
+            EXPECT_EQ(plain.picture->samples_float, full.picture->samples_float) << text;
             const renderer::image& a = *cut.picture;
             const renderer::image& b = *full.picture;
             ASSERT_EQ(a.sample_count(), b.sample_count());

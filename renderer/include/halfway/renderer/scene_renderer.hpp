@@ -38,10 +38,16 @@ struct render_options {
     // could not be interrupted at all. Smaller objects, and every object when should_stop is
     // empty or this is 0, are drawn in one call.
     std::uint32_t draw_batch_triangles = default_draw_batch_triangles;
+    // Cull the back faces of closed opaque primitives, and for a lone convex one skip the depth
+    // buffer (renderer/draw_rules.hpp): S1's frame takes 2.4x fewer instructions, but a few
+    // silhouette samples change, those where the depth-tested image shows a back face through
+    // its own front face by rounding (6 of the 84 corpus scenes, 2 to 18 bytes each;
+    // docs/performance.md). Off, the pixels are exactly the depth-tested ones of the baseline
+    // (tests/pixel_identity).
+    bool cull_back_faces = false;
     // Every object drawn with the depth test on and no face culled, whatever the scene: the
-    // reference that the work renderer/draw_rules.hpp leaves out is checked against (the same
-    // pixels, but for the few silhouette samples where this path's depth test lets a back face
-    // through by rounding); the product never sets it.
+    // reference that the work renderer/draw_rules.hpp leaves out is checked against; the
+    // product never sets it.
     bool full_pipeline = false;
 
     // Of the standard benchmark scenes (bench/standard_scenes.hpp) S3 is drawn in 13 batches
