@@ -134,6 +134,10 @@ std::string memory_words(const model_import_bounds& bounds) {
 
 } // namespace
 
+bool address_space_bound_applies() {
+    return address_limit_possible;
+}
+
 model_import_outcome run_model_import(const model_import_bounds& bounds, std::string_view format,
                                       std::string_view model) {
     using clock = std::chrono::steady_clock;

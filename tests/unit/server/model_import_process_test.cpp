@@ -21,18 +21,6 @@ namespace {
 namespace server = halfway::server;
 using kind = server::model_import_outcome::kind;
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool under_address_sanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool under_address_sanitizer = true;
-#else
-constexpr bool under_address_sanitizer = false;
-#endif
-#else
-constexpr bool under_address_sanitizer = false;
-#endif
-
 server::model_import_bounds worker_bounds() {
     server::model_import_bounds bounds;
     bounds.program = HALFWAY_IMPORT_WORKER;
@@ -137,7 +125,7 @@ TEST(ModelImportProcess, AFileTheImporterCannotReadIsRefusedWithItsReason) {
 }
 
 TEST(ModelImportProcess, AModelPastTheMemoryBoundStopsTheImporterOnly) {
-    if (under_address_sanitizer) {
+    if (!server::address_space_bound_applies()) {
         GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
     }
     auto bounds = worker_bounds();

@@ -44,6 +44,10 @@ struct model_import_outcome {
     std::string message; // for a person: what went wrong, with the bound that stopped it
 };
 
+// Whether memory_mib is applied: not under AddressSanitizer, whose shadow memory reserves
+// terabytes of address space (the importer is built with the same sanitizer).
+bool address_space_bound_applies();
+
 model_import_outcome run_model_import(const model_import_bounds& bounds, std::string_view format,
                                       std::string_view model);
 
