@@ -255,6 +255,12 @@ void metrics_registry::count_deliveries_exhausted() {
     ++deliveries_exhausted_;
 }
 
+void metrics_registry::observe_model_import(import_outcome outcome, double ms) {
+    std::lock_guard lock(mutex_);
+    ++model_imports_.at(static_cast<std::size_t>(outcome));
+    model_import_.observe_ms(ms);
+}
+
 void metrics_registry::observe_job_store_round_trip(double ms, bool ok) {
     std::lock_guard lock(mutex_);
     job_store_round_trip_.observe_ms(ms);
@@ -382,6 +388,20 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  "--max-deliveries times already, none of which finished them.");
     write_sample(out, "halfway_jobs_deliveries_exhausted_total", "",
                  std::to_string(deliveries_exhausted_));
+    write_header(out, "halfway_model_imports_total", "counter",
+                 "Model bodies of POST /v1/meshes read by the importer process, by outcome: "
+                 "imported, refused (the importer's reason), stopped (a time, memory or output "
+                 "bound, or a crash), not_started (the program could not be run).");
+    constexpr std::array<std::string_view, 4> import_outcomes{"imported", "refused", "stopped",
+                                                              "not_started"};
+    for (std::size_t i = 0; i < import_outcomes.size(); ++i) {
+        write_sample(out, "halfway_model_imports_total",
+                     "outcome=\"" + std::string(import_outcomes[i]) + "\"",
+                     std::to_string(model_imports_[i]));
+    }
+    write_histogram(out, "halfway_model_import_seconds",
+                    "Wall time of each importer process, from its start to its end.",
+                    model_import_);
     write_header(out, "halfway_job_store_errors_total", "counter",
                  "Round trips to the shared job store that failed (refused, reset, timed out).");
     write_sample(out, "halfway_job_store_errors_total", "", std::to_string(job_store_errors_));

@@ -10,7 +10,7 @@ usage: check_mesh_import.py HALFWAYD
   daemon in the build tree.
 - A malformed model is 422 bad_model with the importer's reason; a hostile one (a PLY header
   declaring three billion vertices) is a bounded 422 bad_model, and /healthz answers while and
-  after it is imported.
+  after it is imported; /metrics counts each import by outcome.
 - Each bound, with a daemon of its own: --import-timeout-ms against a stand-in importer that
   sleeps (killed; /healthz answers meanwhile), --import-memory-mib against a 300 x 300 grid,
   --import-max-output-bytes, --import-concurrency=1 (two slow uploads take twice as long as
@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cli"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
 import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, problem  # noqa: E402
+from check_daemon import Daemon, check, metric, problem, scrape  # noqa: E402
 from check_examples import read_png  # noqa: E402
 from model_files import CUBE_OBJ, HOUSE_PLY, TETRAHEDRON_STL, quad_glb  # noqa: E402
 
@@ -140,6 +140,14 @@ def check_formats(binary):
               f"{elapsed:.1f} s")
         check(healthy(daemon), "hostile PLY: /healthz answers after")
         check(daemon.process.poll() is None, "the daemon lives")
+        samples = scrape(daemon, "imports")
+        counted = {outcome: metric(samples, "halfway_model_imports_total", outcome=outcome)
+                   for outcome in ("imported", "refused", "stopped", "not_started")}
+        check(counted == {"imported": 8, "refused": 2, "stopped": 1, "not_started": 0},
+              "halfway_model_imports_total by outcome", counted)
+        check(metric(samples, "halfway_model_import_seconds_count") == 11,
+              "halfway_model_import_seconds counts every import",
+              metric(samples, "halfway_model_import_seconds_count"))
     finally:
         check(daemon.stop() == 0, "formats: daemon exits 0")
         if check_daemon.failed:

@@ -10,6 +10,7 @@
 #include <halfway/server/logger.hpp>
 #include <halfway/server/model_import_process.hpp>
 
+#include <chrono>
 #include <exception>
 #include <string>
 #include <vector>
@@ -30,9 +31,18 @@ model_import_bounds import_bounds_of(const server_config& config) {
 
 response import_and_store(app_state& state, const exchange& request, const std::string& format) {
     const auto version = request.version();
+    const auto started = std::chrono::steady_clock::now();
     const auto outcome =
         run_model_import(import_bounds_of(state.config), format, request.message().body());
     using kind = model_import_outcome::kind;
+    using counted = metrics_registry::import_outcome;
+    const counted result = outcome.result == kind::imported  ? counted::imported
+                           : outcome.result == kind::refused ? counted::refused
+                           : outcome.result == kind::bounded ? counted::stopped
+                                                             : counted::not_started;
+    state.metrics.observe_model_import(result, std::chrono::duration<double, std::milli>(
+                                                   std::chrono::steady_clock::now() - started)
+                                                   .count());
     switch (outcome.result) {
     case kind::not_started:
         log_event(log_level::error, "importer_not_started", "halfwayd: " + outcome.message);

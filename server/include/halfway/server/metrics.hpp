@@ -102,6 +102,11 @@ public:
     // --max-deliveries; a Redis round trip, and whether it worked.
     void count_job_claimed();
     void count_deliveries_exhausted();
+    // One model body of POST /v1/meshes through the importer process, `ms` from its start to
+    // its end; `outcome` is "imported", "refused", "stopped" (a bound or a crash) or
+    // "not_started" (model_import_process.hpp).
+    enum class import_outcome { imported, refused, stopped, not_started };
+    void observe_model_import(import_outcome outcome, double ms);
     void observe_job_store_round_trip(double ms, bool ok);
     // A connection admitted (+1) or ended (-1): the halfway_connections gauge.
     void add_connections(int change);
@@ -152,6 +157,8 @@ private:
     std::uint64_t deliveries_exhausted_ = 0;
     std::uint64_t job_store_errors_ = 0;
     histogram job_store_round_trip_;
+    std::array<std::uint64_t, 4> model_imports_{}; // by import_outcome
+    histogram model_import_;
     histogram queue_wait_;
     histogram render_;
     histogram encode_;
