@@ -44,8 +44,9 @@ if(HALFWAY_FUZZ)
 endif()
 
 # Just the header parsers' source, not halfway::server (no Beast, no Asio), and of the renderer
-# only encode.cpp, for media_type() and format_name() (no GL), with the PNG writer it calls
-# (ZLIB::ZLIB is imported per directory; libdeflate's target is GLOBAL in renderer/).
+# only encode.cpp, for media_type() and format_name() (no GL), with the PNG, JPEG and WebP writers
+# it calls (ZLIB::ZLIB is imported per directory; libdeflate's, libturbojpeg's and libwebp's
+# targets are GLOBAL in renderer/).
 find_package(ZLIB REQUIRED)
 halfway_add_fuzzer(http_headers
                    SOURCES http_headers_fuzzer.cpp
@@ -53,7 +54,9 @@ halfway_add_fuzzer(http_headers
                            ${PROJECT_SOURCE_DIR}/renderer/src/encode.cpp
                            ${PROJECT_SOURCE_DIR}/renderer/src/png_writer.cpp
                            ${PROJECT_SOURCE_DIR}/renderer/src/pixel_run_deflate.cpp
-                   LIBS halfway::protocol PkgConfig::OpenImageIO PkgConfig::libdeflate ZLIB::ZLIB)
+                           ${PROJECT_SOURCE_DIR}/renderer/src/lossy_writer.cpp
+                   LIBS halfway::protocol PkgConfig::OpenImageIO PkgConfig::libdeflate ZLIB::ZLIB
+                        PkgConfig::libturbojpeg PkgConfig::libwebp)
 foreach(target fuzz_http_headers_replay fuzz_http_headers)
     if(TARGET ${target})
         target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/server/include
