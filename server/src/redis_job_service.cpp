@@ -853,8 +853,8 @@ void redis_job_service::queue_taken(std::string id, std::string scene_text, std:
         job_outcome outcome;
         const bool mesh_gone = !parsed.faults.empty() &&
                                parsed.faults.front().code == protocol::error_code::unknown_mesh;
-        outcome.error = mesh_gone ? protocol::error_code::unknown_mesh
-                                  : protocol::error_code::render_failed;
+        outcome.error =
+            mesh_gone ? protocol::error_code::unknown_mesh : protocol::error_code::render_failed;
         outcome.detail = (mesh_gone ? "on replica " + state_.instance + ": "
                                     : "the scene is refused by the limits of replica " +
                                           state_.instance + ": ") +

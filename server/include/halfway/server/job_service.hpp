@@ -96,9 +96,7 @@ public:
     // absence, not an error: the mesh stays on this replica only. The in-process store shares
     // nothing.
     virtual void share_mesh(std::string_view /*id*/, std::string_view /*mesh_json*/) {}
-    virtual std::optional<std::string> shared_mesh(std::string_view /*id*/) {
-        return std::nullopt;
-    }
+    virtual std::optional<std::string> shared_mesh(std::string_view /*id*/) { return std::nullopt; }
     // Whether the shared store held it.
     virtual bool unshare_mesh(std::string_view /*id*/) { return false; }
 };

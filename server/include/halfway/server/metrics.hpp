@@ -38,8 +38,8 @@ struct metrics_gauges {
     std::uint64_t mesh_store_hits = 0;
     std::uint64_t mesh_store_misses = 0;
     std::uint64_t mesh_store_evictions = 0;
-    std::string_view instance;              // app_state::instance (halfway_instance_info)
-    std::string_view job_store = "memory";  // "memory" or "redis"
+    std::string_view instance;             // app_state::instance (halfway_instance_info)
+    std::string_view job_store = "memory"; // "memory" or "redis"
     // A shared job store only: whether it can be reached, and the stream's length (jobs queued
     // or running over every replica) as last sampled.
     std::optional<bool> job_store_up;
