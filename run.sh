@@ -101,7 +101,9 @@ test)
     log "unit tier under AddressSanitizer + UndefinedBehaviorSanitizer (clang-14, build-fuzz)"
     tests/fuzz/fuzz.sh --build halfway_unit_tests halfwayd
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
-    ctest --test-dir build-fuzz --output-on-failure --parallel "$jobs" -L unit
+    # Each GoogleTest binary started once rather than once per test: under the sanitizers a
+    # process start costs a third of a second, and the tier's 650 of them took 165 s.
+    /usr/bin/python3 tests/run_tier_by_binary.py build-fuzz unit --parallel "$jobs"
     # The daemon's sessions, timers, tickets and workers race by design: its black-box test
     # against the sanitizer build is where a use-after-free or a leak there would show.
     log "the daemon's integration test under the sanitizers"
