@@ -14,7 +14,8 @@ usage: check_mesh_import.py HALFWAYD
 - Each bound, with a daemon of its own: --import-timeout-ms against a stand-in importer that
   sleeps (killed; /healthz answers meanwhile), --import-memory-mib against a 300 x 300 grid,
   --import-max-output-bytes, --import-concurrency=1 (two slow uploads take twice as long as
-  one), a crashing stand-in (signal 11), --max-body-bytes (413 before the importer runs), and
+  one), a crashing stand-in (signal 11), --max-body-bytes (413 before the importer runs), the
+  real importer on a PLY its reader never finishes (killed at --import-timeout-ms), and
   --importer naming no program (halfwayd refuses to start).
 Reuses check_daemon.py's helpers. Standard library only.
 """
@@ -39,6 +40,11 @@ from model_files import CUBE_OBJ, HOUSE_PLY, TETRAHEDRON_STL, quad_glb  # noqa: 
 BILLIONS_PLY = (b"ply\nformat binary_little_endian 1.0\nelement vertex 3000000000\n"
                 b"property float x\nproperty float y\nproperty float z\nend_header\n"
                 + b"\0" * 64)
+# A PLY header cut off in a property line: Debian's Assimp 5.2 reads it for ever (found by
+# fuzz_model_import on 2026-12-18; the worker alone was still busy after 60 s), so only the
+# importer's time bound ends it.
+ENDLESS_PLY = (b"ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
+               b"property float z\nelement face 2\npropert")
 
 
 def upload(daemon, body, content_type, timeout=120):
@@ -207,6 +213,22 @@ def check_bounds(binary, scratch):
         check(status == 201, "bounds: a small model still imports", f"{status} {data[:200]!r}")
     finally:
         check(daemon.stop() == 0, "memory: daemon exits 0")
+
+    # The real importer on a file its reader never finishes: killed at the bound, the daemon
+    # unharmed, the import counted as stopped.
+    daemon = Daemon(binary, "--import-timeout-ms=1500")
+    try:
+        started = time.monotonic()
+        status, headers, data = upload(daemon, ENDLESS_PLY, "application/ply")
+        elapsed = time.monotonic() - started
+        document = problem(status, headers, data, 422, "bad_model", "endless PLY")
+        check("--import-timeout-ms=1500" in document.get("detail", "") and elapsed < 20,
+              "endless PLY: killed at the time bound", f"{elapsed:.2f} s: {document}")
+        check(healthy(daemon), "endless PLY: the daemon lives")
+        check(metric(scrape(daemon, "endless"), "halfway_model_imports_total",
+                     outcome="stopped") == 1, "endless PLY: counted as stopped")
+    finally:
+        check(daemon.stop() == 0, "endless PLY: daemon exits 0")
 
     refused = subprocess.run([binary, "--port", "0", "--importer=/nonexistent/importer"],
                              capture_output=True, text=True, timeout=60)
