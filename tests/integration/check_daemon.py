@@ -797,31 +797,55 @@ def check_queue_full_and_drain(binary):
     daemon = Daemon(binary, "--queue-capacity=1", "--workers=1")
     try:
         slow = scene_with(2048, 2048, 4)
+        # 2 M triangles, about 2 s on llvmpipe: long enough that what the test sees while it
+        # renders does not depend on how fast the machine is.
+        heavy = json.loads(slow)
+        heavy["objects"][0]["mesh"]["sphere"] = {"slices": 1024, "stacks": 1000}
+        heavy = json.dumps(heavy)
         results = []
         lock = threading.Lock()
 
-        def client(i):
-            # Five different scenes: identical ones would share one render (single flight).
+        def client(scene):
             try:
-                result = daemon.render(scene_with(2048, 2048, 4, 0.5 + 0.1 * i))
+                result = daemon.render(scene)
             except Exception as error:  # noqa: BLE001 - reported as a failure below
                 result = (None, {}, str(error).encode())
             with lock:
                 results.append(result)
 
-        threads = [threading.Thread(target=client, args=(i,)) for i in range(5)]
-        for thread in threads:
+        def busy_workers():
+            status, headers, body = daemon.request("GET", "/readyz")
+            return json.loads(body)["report"]["busy_workers"] if status == 200 else None
+
+        # The heavy scene goes first and holds the one worker; only then come four more, so
+        # one of them waits in the queue of 1 while the worker is surely still busy. (Five at
+        # once left it to chance whether a poll fell inside a first render of a few hundred ms:
+        # a CI run under AddressSanitizer once saw none do.)
+        # A light of its own: the SIGTERM check below renders the heavy scene itself, which
+        # the result cache would otherwise answer without a render.
+        heavy_first = json.loads(heavy)
+        heavy_first["lights"][0]["diffuse"][0] = 0.4
+        threads = [threading.Thread(target=client, args=(json.dumps(heavy_first),))]
+        threads[0].start()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and busy_workers() != 1 and threads[0].is_alive():
+            time.sleep(0.02)
+        # Four different scenes: identical ones would share one render (single flight).
+        threads += [threading.Thread(target=client,
+                                     args=(scene_with(2048, 2048, 4, 0.5 + 0.1 * i),))
+                    for i in range(4)]
+        for thread in threads[1:]:
             thread.start()
-        # One job running and one waiting fill a queue of 1: readiness must say so meanwhile.
-        # Polled for as long as any client still waits, not for a fixed time: under
-        # ThreadSanitizer on two busy cores the five requests may take seconds to arrive.
         not_ready = False
+        last_answer = None
         deadline = time.monotonic() + 60
         while (time.monotonic() < deadline and not not_ready and
                any(thread.is_alive() for thread in threads)):
-            not_ready = daemon.request("GET", "/readyz")[0] == 503
+            last_answer = daemon.request("GET", "/readyz")
+            not_ready = last_answer[0] == 503
             time.sleep(0.02)
-        check(not_ready, "/readyz 503 while the queue is full")
+        check(not_ready, "/readyz 503 while the queue is full",
+              last_answer and (last_answer[0], last_answer[2][:300]))
         for thread in threads:
             thread.join(120)
         statuses = sorted(r[0] for r in results)
@@ -842,11 +866,7 @@ def check_queue_full_and_drain(binary):
         check_histograms(samples, "queue of 1")
 
         # SIGTERM with a job in flight: its client still gets the image, then exit 0.
-        # A heavier scene (2 M triangles, about 2 s on llvmpipe) so that the signal surely
-        # comes while it renders.
-        heavy = json.loads(slow)
-        heavy["objects"][0]["mesh"]["sphere"] = {"slices": 1024, "stacks": 1000}
-        heavy = json.dumps(heavy)
+        # The heavy scene again, so that the signal surely comes while it renders.
         outcome = {}
 
         def in_flight():
