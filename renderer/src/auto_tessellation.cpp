@@ -341,13 +341,23 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
         std::uint32_t regime = 0;
         bool shaded = false;
     };
-    const auto eye_vertex = [&](std::size_t qi, std::size_t qj) {
+    // The normal in eye space, not yet unit (unit_normal makes it so).
+    const auto eye_vertex_raw = [&](std::size_t qi, std::size_t qj) {
         const auto p = surface_at(qi, qj);
         vertex v;
         v.position = glm::dvec3(model_view * glm::dvec4(p.position, 1));
-        const glm::dvec3 n = normals * p.normal;
-        const double length = glm::length(n);
-        v.normal = length > 0 ? n / length : n;
+        v.normal = normals * p.normal;
+        return v;
+    };
+    const auto unit_normal = [](vertex& v) {
+        const double length = glm::length(v.normal);
+        if (length > 0) {
+            v.normal /= length;
+        }
+    };
+    const auto eye_vertex = [&](std::size_t qi, std::size_t qj) {
+        vertex v = eye_vertex_raw(qi, qj);
+        unit_normal(v);
         return v;
     };
     const auto shade_vertex = [&](vertex& v) {
@@ -410,8 +420,16 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
                 }
                 double area = -1; // once a sample is scored
                 for (const auto& [quarter_u, quarter_w] : samples) {
-                    vertex exact =
-                        eye_vertex(std::size_t{4} * i + quarter_u, std::size_t{4} * j + quarter_w);
+                    vertex exact = eye_vertex_raw(std::size_t{4} * i + quarter_u,
+                                                  std::size_t{4} * j + quarter_w);
+                    // A point facing away fails the test below whatever the lengths (min_facing
+                    // is not negative): rejected on the sign alone, before the two square roots
+                    // and divisions the test costs. About half the points of a closed surface.
+                    if (glm::dot(exact.normal,
+                                 orthographic ? glm::dvec3(0, 0, 1) : -exact.position) < 0) {
+                        continue;
+                    }
+                    unit_normal(exact);
                     const glm::dvec3 to_eye =
                         orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
                     if (glm::dot(exact.normal, to_eye) < min_facing) {
@@ -548,6 +566,36 @@ void set_measured(error_model& model, const grid_error& coarse, const grid_error
             : vertex_order;
     model.discontinuity_error = safety_margin * std::max(coarse.straddling, fine.straddling);
     model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
+}
+
+// Under Gouraud, a sphere or torus drawn with no more cells than the finer reference grid is
+// measured on the grid it is drawn with, as the reference grids are, rather than extrapolated
+// to from them: one grid sampled instead of two (S1's 64 x 32 is a fifth of the points of the
+// pair), and the measurement of the very cells drawn rather than a fit through two others.
+bool measured_as_drawn(const protocol::scene& scene, const protocol::object& object,
+                       std::uint32_t slices, std::uint32_t stacks) {
+    return scene.shading == protocol::shading_mode::vertex &&
+           (std::holds_alternative<protocol::sphere>(object.shape) ||
+            std::holds_alternative<protocol::torus>(object.shape)) &&
+           std::uint64_t{slices} * stacks <=
+               std::uint64_t{2 * reference_slices} * (2 * reference_stacks);
+}
+
+// The model of a grid measured as drawn (measured_as_drawn): its reference is that grid, so
+// predict_shading and predict_rms at its spacing give the measurement with the margin.
+error_model model_as_drawn(const protocol::scene& scene, const protocol::object& object,
+                           std::uint32_t slices, std::uint32_t stacks) {
+    const double radius_px = std::max(radius_in_pixels(scene, object), 1e-300);
+    const auto measured = sampled_error(scene, object, slices, stacks);
+    error_model model;
+    model.reference_spacing = spacing(object.shape, slices, stacks);
+    model.reference_error = safety_margin * measured.smooth;
+    model.order = vertex_order;
+    model.discontinuity_error = safety_margin * measured.straddling;
+    model.discontinuity_spacing = max_straddling_cell_px / radius_px;
+    model.rms_to_max = measured.smooth > 0 ? measured.smooth_rms / measured.smooth : 0;
+    model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
+    return model;
 }
 
 // `with_rms`: also the RMS's shape (it costs a grid's sampling under fragment shading).
@@ -706,6 +754,19 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                     if (budget == nullptr && !predict) {
                         return;
                     }
+                    if constexpr (!is_teapot) {
+                        if (budget == nullptr &&
+                            measured_as_drawn(scene, object, *shape.slices.fixed(),
+                                              *shape.stacks.fixed())) {
+                            const error_model drawn = model_as_drawn(
+                                scene, object, *shape.slices.fixed(), *shape.stacks.fixed());
+                            frame.max_levels = std::max(
+                                frame.max_levels, drawn.predict_shading(drawn.reference_spacing));
+                            frame.rms_levels = std::max(frame.rms_levels,
+                                                        drawn.predict_rms(drawn.reference_spacing));
+                            return;
+                        }
+                    }
                     // The RMS's shape costs a grid's sampling under fragment shading: only when
                     // predicting.
                     const error_model model = model_of(scene, object, predict);
@@ -727,9 +788,17 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                         stacks = *shape.stacks.fixed();
                     }
                     if (predict) {
+                        // A choice small enough is measured as drawn too, so that the prediction
+                        // is the same whether "auto" was resolved before or not.
+                        bool as_drawn = false;
+                        if constexpr (!is_teapot) {
+                            as_drawn = measured_as_drawn(scene, object, slices, stacks);
+                        }
+                        const error_model drawn =
+                            as_drawn ? model_as_drawn(scene, object, slices, stacks) : model;
                         const double h = spacing(object.shape, slices, stacks);
-                        frame.max_levels = std::max(frame.max_levels, model.predict_shading(h));
-                        frame.rms_levels = std::max(frame.rms_levels, model.predict_rms(h));
+                        frame.max_levels = std::max(frame.max_levels, drawn.predict_shading(h));
+                        frame.rms_levels = std::max(frame.rms_levels, drawn.predict_rms(h));
                     }
                 }
                 // Otherwise a box or a plane shaded per fragment: flat faces are the true

@@ -772,6 +772,10 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         glBindVertexArray(0);
         glUseProgram(0);
     }
+    if (options.while_drawing) {
+        glFlush();
+        options.while_drawing();
+    }
     glFinish();
     if (auto failure = gl_failure("drawing"); !failure.empty()) {
         forget_geometry();

@@ -403,11 +403,22 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                     // thread's own, so no other thread can change the count meanwhile).
                     // "auto" slices and stacks become the values the predictor chose, reported
                     // with the answer (the Halfway-Tessellation header, the job's status).
-                    // Both from one measurement of each object's error model.
-                    const auto resolved =
-                        renderer::resolve_auto_tessellation_and_predict(job->scene);
-                    outcome.tessellation = renderer::describe(resolved.choices);
-                    outcome.shading_error = renderer::describe(resolved.predicted);
+                    // Both from one measurement of each object's error model, before the draw
+                    // that needs the choice. Without "auto" the prediction (Halfway-Error)
+                    // runs while the frame rasterises instead.
+                    bool predicted = false;
+                    const auto predict_while_drawing = [&] {
+                        outcome.shading_error =
+                            renderer::describe(renderer::predict_shading_error(job->scene));
+                        predicted = true;
+                    };
+                    if (renderer::has_auto_tessellation(job->scene)) {
+                        const auto resolved =
+                            renderer::resolve_auto_tessellation_and_predict(job->scene);
+                        outcome.tessellation = renderer::describe(resolved.choices);
+                        outcome.shading_error = renderer::describe(resolved.predicted);
+                        predicted = true;
+                    }
                     const std::size_t programs_before = scene_renderer->cached_program_count();
                     // Stop as soon as the job is no longer this worker's to answer: someone else
                     // ended its ticket (its client went away, a deadline timer, a DELETE) or its
@@ -423,7 +434,13 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                             },
                         .draw_batch_triangles = options_.draw_batch_triangles,
                     };
+                    if (!predicted) {
+                        render_options.while_drawing = predict_while_drawing;
+                    }
                     auto rendered = scene_renderer->render(job->scene, render_options);
+                    if (!predicted && !rendered.stopped) {
+                        predict_while_drawing(); // the render failed before its draws
+                    }
                     if (every(options_.inject_alloc_fault_every, jobs_run)) {
                         throw std::bad_alloc();
                     }

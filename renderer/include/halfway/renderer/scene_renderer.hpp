@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -49,6 +50,11 @@ struct render_options {
     // reference that the work renderer/draw_rules.hpp leaves out is checked against; the
     // product never sets it.
     bool full_pipeline = false;
+    // CPU work of the caller's to run while the frame rasterises: called once, on this thread,
+    // after every draw is queued and flushed and before the wait for the frame, so that it
+    // costs no wall time where the rasteriser (llvmpipe's threads, or a GPU) takes longer. Not
+    // called when the render fails or stops before its draws are queued.
+    std::function<void()> while_drawing{};
 
     // Of the standard benchmark scenes (bench/standard_scenes.hpp) S3 is drawn in 13 batches
     // and S4 in 4; docs/daemon.md has the measured stop latency and cost.
