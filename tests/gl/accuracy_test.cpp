@@ -521,7 +521,9 @@ TEST_F(Accuracy, PredictedShadingErrorBoundsTheMeasuredError) {
         R"("material": {"diffuse": [0.5, 0.4, 0.3], "specular": [0.45, 0.45, 0.45], "shininess": 20})";
     std::vector<std::string> scenes;
     for (const char* shading : {"vertex", "fragment"}) {
-        for (const int slices : {32, 64, 256}) {
+        // Under Gouraud 32, 64 and 128 slices are measured as drawn (at most the finer reference
+        // grid's 128 x 64 cells), 256 extrapolated from the reference grids.
+        for (const int slices : {32, 64, 128, 256}) {
             scenes.push_back(std::string(R"({"shading": ")") + shading + R"(", )" + lights +
                              R"(, "objects": [{"mesh": {"sphere": {"slices": )" +
                              std::to_string(slices) + R"(, "stacks": )" +

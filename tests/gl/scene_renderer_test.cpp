@@ -735,6 +735,40 @@ TEST_F(StoppedRender, StopsWhileBuildingGeometryAndCachesNothingHalfBuilt) {
     EXPECT_EQ(whole.picture->samples_8bit, expected.picture->samples_8bit);
 }
 
+// render_options::while_drawing (the daemon predicts Halfway-Error there): called once, after
+// the draws are queued, with the pixels the same as without it; not called when the render
+// stops before its draws.
+TEST_F(StoppedRender, WhileDrawingRunsOnceAfterTheDrawsAndNotForARenderStoppedBefore) {
+    renderer::scene_renderer& r = shared_renderer();
+    const auto scene = large_scene(0.93);
+    const auto reference = r.render(scene);
+    ASSERT_TRUE(reference.picture) << reference.error;
+
+    int calls = 0;
+    std::uint32_t batches_queued_at_call = 0;
+    const auto stop = stop_after{.n = 1'000'000};
+    const auto drawn =
+        r.render(scene, {.should_stop = stop, .draw_batch_triangles = batch, .while_drawing = [&] {
+                             ++calls;
+                             batches_queued_at_call = static_cast<std::uint32_t>(*stop.asked);
+                         }});
+    ASSERT_TRUE(drawn.picture) << drawn.error;
+    EXPECT_EQ(calls, 1);
+    // Asked at the start, for the object, then before each batch: every batch was queued.
+    EXPECT_EQ(batches_queued_at_call, 2 + total_batches);
+    EXPECT_EQ(drawn.picture->samples_8bit, reference.picture->samples_8bit);
+
+    calls = 0;
+    const auto stopped = r.render(
+        scene,
+        {.should_stop = stop_after{.n = 4}, .draw_batch_triangles = batch, .while_drawing = [&] {
+             ++calls;
+         }});
+    EXPECT_TRUE(stopped.stopped);
+    EXPECT_EQ(calls, 0);
+    EXPECT_TRUE(r.usable());
+}
+
 TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
     const auto result = shared_renderer().render(parse(std::string(protocol::default_scene_json())),
                                                  {.should_stop = [] {
