@@ -25,6 +25,7 @@ worker_options worker_options_of(const server_config& config) {
     options.inject_complete_delay = std::chrono::milliseconds(config.inject_complete_delay_ms);
     options.render_timeout = config.render_timeout;
     options.abort_on_hang = config.abort_on_hang;
+    options.nice_increment = static_cast<int>(config.worker_nice);
     options.draw_batch_triangles = config.draw_batch_triangles;
     options.geometry_cache_bytes = config.geometry_cache_bytes;
     return options;

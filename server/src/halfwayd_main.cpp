@@ -170,6 +170,21 @@ std::vector<option> make_options() {
                            return std::string();
                        },
                        true});
+    options.push_back({"worker-nice",
+                       "how much lower the render workers' scheduling priority is than the "
+                       "daemon's, as a nice increment 0..19 (0: the same; docs/daemon.md)",
+                       std::to_string(defaults.worker_nice),
+                       [](server::server_config& c, std::string_view v) {
+                           unsigned nice = 0;
+                           if (auto e = parse_number(v, nice, 0u); !e.empty()) {
+                               return e;
+                           }
+                           if (nice > 19) {
+                               return "'" + std::string(v) + "' is past 19, the lowest priority";
+                           }
+                           c.worker_nice = nice;
+                           return std::string();
+                       }});
     options.push_back({"draw-batch-triangles",
                        "objects of more triangles are drawn in batches of this many, so that a "
                        "render whose job ended stops within about two batches (0: no batches)",

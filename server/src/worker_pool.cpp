@@ -5,12 +5,18 @@
 #include <halfway/server/worker_pool.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <new>
+#include <pthread.h>
 #include <stdexcept>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 namespace halfway::server {
 
@@ -49,6 +55,27 @@ std::string current_exception_text() {
         return error.what();
     } catch (...) {
         return "an exception of unknown type";
+    }
+}
+
+// This thread's nice value raised by `increment` over the process's (Linux schedules threads
+// one by one, so setpriority on the thread id affects this thread alone), and the thread named
+// for top, perf and /proc. A refusal is logged and the worker goes on at the old priority.
+void lower_this_threads_priority(unsigned index, int increment) {
+    const std::string name = "halfway-w" + std::to_string(index);
+    (void)pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+    if (increment <= 0) {
+        return;
+    }
+    const auto thread = static_cast<id_t>(syscall(SYS_gettid));
+    errno = 0;
+    const int process_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(getpid()));
+    const int wanted = std::min(process_nice + increment, 19);
+    if ((process_nice == -1 && errno != 0) || setpriority(PRIO_PROCESS, thread, wanted) != 0) {
+        log_event(log_level::warning, "worker_priority",
+                  "halfwayd: worker " + std::to_string(index) +
+                      ": its priority stays the process's: " + std::strerror(errno),
+                  {{"worker", std::int64_t{index}}});
     }
 }
 
@@ -331,6 +358,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
         }
     }
 
+    lower_this_threads_priority(index, options_.nice_increment);
     auto next_canary = clock::now() + options_.canary_interval;
     std::uint64_t jobs_run = 0;
     while (true) {

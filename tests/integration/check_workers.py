@@ -15,6 +15,9 @@ usage: check_workers.py HALFWAYD
   (problem+json); the next request renders and the process lives.
 - An outcome decided before the deadline and delivered after it (--inject-complete-delay-ms)
   is still the answer: the request is never left without one.
+- --worker-nice: the worker threads (named halfway-wN) run that much below the process's
+  priority (default 10), llvmpipe's rasteriser threads and the main thread at the process's;
+  past 19 is refused at start-up.
 
 CHECK_WORKERS_DAEMON_ARGS (split on spaces) is added to the cancellation daemon's flags:
 "--draw-batch-triangles=0" (no batches) shows that the latency checks fail without them.
@@ -24,6 +27,7 @@ Reuses check_daemon.py's helpers. Standard library only.
 import json
 import os
 import socket
+import subprocess
 import sys
 import threading
 import time
@@ -295,6 +299,49 @@ def check_outcome_after_deadline(binary, default_scene):
             print("--- halfwayd stderr (late outcome) ---\n" + daemon.stderr()[-3000:])
 
 
+def thread_niceness(pid):
+    """{thread name: [nice, ...]} of a process, from /proc (field 19 of each task's stat)."""
+    threads = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as file:
+                stat = file.read()
+        except FileNotFoundError:
+            continue  # ended meanwhile
+        name = stat[stat.index("(") + 1:stat.rindex(")")]
+        nice = int(stat[stat.rindex(")") + 2:].split()[16])
+        threads.setdefault(name, []).append(nice)
+    return threads
+
+
+def check_priority(binary, default_scene):
+    """--worker-nice: the render workers (threads halfway-w0, halfway-w1) run that much below
+    the process's priority, llvmpipe's rasteriser threads and the I/O thread at the process's."""
+    process_nice = os.getpriority(os.PRIO_PROCESS, 0)
+    for flag, increment in (([], 10), (["--worker-nice=3"], 3), (["--worker-nice=0"], 0)):
+        daemon = Daemon(binary, "--workers=2", *flag)
+        try:
+            status, headers, body = daemon.render(default_scene)
+            check(status == 200 and body.startswith(PNG_SIGNATURE), f"{flag}: renders", status)
+            threads = thread_niceness(daemon.process.pid)
+            expected = min(process_nice + increment, 19)
+            check(threads.get("halfway-w0") == [expected] and
+                  threads.get("halfway-w1") == [expected],
+                  f"{flag}: both workers at nice {expected}", threads)
+            check(threads.get("halfwayd", [None])[0] == process_nice,
+                  f"{flag}: the main thread keeps the process's nice {process_nice}", threads)
+            rasterisers = [n for name, nices in threads.items() if name.startswith("llvmpipe")
+                           for n in nices]
+            check(all(n == process_nice for n in rasterisers),
+                  f"{flag}: llvmpipe's threads keep the process's nice", threads)
+        finally:
+            check(daemon.stop() == 0, f"{flag}: exits 0")
+    refused = subprocess.run([binary, "--port", "0", "--worker-nice=20"], capture_output=True,
+                             text=True, timeout=60)
+    check(refused.returncode != 0 and "--worker-nice" in refused.stderr,
+          "--worker-nice=20 is refused at start-up", (refused.returncode, refused.stderr[-200:]))
+
+
 def main():
     if len(sys.argv) != 2:
         print(__doc__)
@@ -303,6 +350,7 @@ def main():
     with open(check_daemon.DEFAULT_SCENE_PATH) as file:
         default_scene = file.read()
     started = time.monotonic()
+    check_priority(binary, default_scene)
     check_faults(binary, default_scene)
     check_outcome_after_deadline(binary, default_scene)
     check_watchdog(binary, default_scene)

@@ -53,6 +53,7 @@ struct server_config {
     std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
     std::chrono::milliseconds render_timeout{60'000};  // a render past it is hung (watchdog)
     bool abort_on_hang = false; // a hung render ends the process (exit_render_hung)
+    unsigned worker_nice = 10;  // render workers' nice increment over the process (0..19)
     // Objects of more triangles are drawn in batches of this many, so that a render whose job
     // ended stops within about two of them; 0: never in batches.
     std::uint32_t draw_batch_triangles = renderer::render_options::default_draw_batch_triangles;

@@ -37,6 +37,13 @@ struct worker_options {
     // Instead of replacing a hung worker, log and end the process with exit_render_hung
     // (server.hpp), for a supervisor to restart.
     bool abort_on_hang = false;
+    // How much lower than the process's a worker thread's scheduling priority is (a nice
+    // increment, 0..19; as nginx's worker_priority), taken once its first context exists, so
+    // that the threads Mesa made for it keep the process's. llvmpipe rasterises every
+    // context's frames on one pool of threads per process, the bottleneck of every frame; the
+    // workers' own CPU work (the prediction, the encode) then fills that pool's idle time
+    // rather than taking its cores (docs/performance.md: 1.5-3% more S1 throughput).
+    int nice_increment = 10;
     // Testing aids (docs/daemon.md), 0 = off. After every Nth job of a worker its renderer is
     // treated as lost: that job answers 500 render_failed and the renderer is replaced.
     std::uint32_t inject_context_loss_every = 0;
