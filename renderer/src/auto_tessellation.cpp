@@ -568,6 +568,12 @@ void set_measured(error_model& model, const grid_error& coarse, const grid_error
     model.rms_to_max = fine.smooth > 0 ? fine.smooth_rms / fine.smooth : 0;
 }
 
+// The angle a sphere's or torus's chord may span before its sagitta, on an object of
+// `radius_px` on screen, moves the silhouette by more than max_sagitta_px.
+double sagitta_spacing_of(double radius_px) {
+    return 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
+}
+
 // Under Gouraud, a sphere or torus drawn with no more cells than the finer reference grid is
 // measured on the grid it is drawn with, as the reference grids are, rather than extrapolated
 // to from them: one grid sampled instead of two (S1's 64 x 32 is a fifth of the points of the
@@ -594,7 +600,7 @@ error_model model_as_drawn(const protocol::scene& scene, const protocol::object&
     model.discontinuity_error = safety_margin * measured.straddling;
     model.discontinuity_spacing = max_straddling_cell_px / radius_px;
     model.rms_to_max = measured.smooth > 0 ? measured.smooth_rms / measured.smooth : 0;
-    model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
+    model.sagitta_spacing = sagitta_spacing_of(radius_px);
     return model;
 }
 
@@ -624,7 +630,7 @@ error_model model_of(const protocol::scene& scene, const protocol::object& objec
         }
         return model;
     }
-    model.sagitta_spacing = 2 * std::acos(std::max(-1.0, 1 - max_sagitta_px / radius_px));
+    model.sagitta_spacing = sagitta_spacing_of(radius_px);
     if (scene.shading == protocol::shading_mode::vertex) {
         // Measured on two grids (set_measured).
         const auto coarse = sampled_error(scene, object, reference_slices, reference_stacks);
@@ -754,30 +760,19 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                     if (budget == nullptr && !predict) {
                         return;
                     }
-                    if constexpr (!is_teapot) {
-                        if (budget == nullptr &&
-                            measured_as_drawn(scene, object, *shape.slices.fixed(),
-                                              *shape.stacks.fixed())) {
-                            const error_model drawn = model_as_drawn(
-                                scene, object, *shape.slices.fixed(), *shape.stacks.fixed());
-                            frame.max_levels = std::max(
-                                frame.max_levels, drawn.predict_shading(drawn.reference_spacing));
-                            frame.rms_levels = std::max(frame.rms_levels,
-                                                        drawn.predict_rms(drawn.reference_spacing));
-                            return;
-                        }
-                    }
-                    // The RMS's shape costs a grid's sampling under fragment shading: only when
-                    // predicting.
-                    const error_model model = model_of(scene, object, predict);
+                    // The reference model: what "auto" chooses by, and the prediction of a grid
+                    // not measured as drawn. The RMS's shape costs a grid's sampling under
+                    // fragment shading: only when predicting.
+                    std::optional<error_model> model;
                     std::uint32_t slices = 0;
                     std::uint32_t stacks = 0;
                     if (budget != nullptr) {
+                        model = model_of(scene, object, predict);
                         if constexpr (is_teapot) {
                             out.choices.push_back(
-                                choose_teapot(scene, index, shape, *budget, model));
+                                choose_teapot(scene, index, shape, *budget, *model));
                         } else {
-                            out.choices.push_back(choose(scene, index, shape, *budget, model));
+                            out.choices.push_back(choose(scene, index, shape, *budget, *model));
                         }
                         slices = out.choices.back().slices;
                         stacks = out.choices.back().stacks;
@@ -788,14 +783,16 @@ resolved_frame choose_and_predict(const protocol::scene& scene, bool predict) {
                         stacks = *shape.stacks.fixed();
                     }
                     if (predict) {
-                        // A choice small enough is measured as drawn too, so that the prediction
-                        // is the same whether "auto" was resolved before or not.
+                        // A fixed grid and a choice alike, so that the prediction is the same
+                        // whether "auto" was resolved before or not.
                         bool as_drawn = false;
                         if constexpr (!is_teapot) {
                             as_drawn = measured_as_drawn(scene, object, slices, stacks);
                         }
                         const error_model drawn =
-                            as_drawn ? model_as_drawn(scene, object, slices, stacks) : model;
+                            as_drawn ? model_as_drawn(scene, object, slices, stacks)
+                            : model  ? *model
+                                     : model_of(scene, object, true);
                         const double h = spacing(object.shape, slices, stacks);
                         frame.max_levels = std::max(frame.max_levels, drawn.predict_shading(h));
                         frame.rms_levels = std::max(frame.rms_levels, drawn.predict_rms(h));
