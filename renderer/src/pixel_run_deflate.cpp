@@ -75,6 +75,28 @@ const std::array<symbol_and_extra, max_match + 1>& length_table() {
     return table;
 }
 
+// A token: bits 0..9 hold a literal byte (0..255) or 256 + a match's length (259..514), bits
+// 10..11 the index of the match's distance among those tried, or no_distance for a literal. Both
+// kinds are written the same way, through two tables, so that writing takes no branch on it.
+constexpr unsigned token_distance_shift = 10;
+constexpr std::uint32_t no_distance = 3;
+constexpr unsigned first_symbols = 256 + max_match + 1;
+
+// The literal/length symbol of each token's first part.
+const std::array<std::uint16_t, first_symbols>& first_symbol_table() {
+    static const auto table = [] {
+        std::array<std::uint16_t, first_symbols> t{};
+        for (unsigned byte = 0; byte < 256; ++byte) {
+            t[byte] = static_cast<std::uint16_t>(byte);
+        }
+        for (std::size_t length = min_match; length <= max_match; ++length) {
+            t[256 + length] = length_table()[length].symbol;
+        }
+        return t;
+    }();
+    return table;
+}
+
 // How many bytes from `a` equal those from `b`, at most `limit`. `b` may overlap `a` from
 // behind: a deflate match copies byte by byte, so comparing in place is what the decoder sees.
 inline __attribute__((always_inline)) std::size_t
@@ -235,24 +257,30 @@ public:
     }
     void start() { cursor_ = out_->data() + out_->size(); }
 
-    void put(std::uint32_t value, unsigned bits) {
+    // At most 56 bits between flushes; `value` has no bit at or above `bits`.
+    void add(std::uint32_t value, unsigned bits) {
         buffer_ |= std::uint64_t{value} << count_;
         count_ += bits;
-        if (count_ >= 32) {
-            const auto word = static_cast<std::uint32_t>(buffer_);
-            std::memcpy(cursor_, &word, 4); // little-endian: deflate's bit order
-            cursor_ += 4;
-            buffer_ >>= 32;
-            count_ -= 32;
-        }
+    }
+    // Writes the whole bytes held, with no branch: the stores are unconditional (8 bytes,
+    // little-endian: deflate's bit order) and the cursor moves by what was complete.
+    void flush() {
+        std::memcpy(cursor_, &buffer_, 8);
+        cursor_ += count_ >> 3;
+        buffer_ >>= count_ & ~7u;
+        count_ &= 7;
+    }
+    void put(std::uint32_t value, unsigned bits) {
+        add(value, bits);
+        flush();
     }
     // Pads to a byte and returns the stream's length.
     std::size_t finish() {
-        while (count_ > 0) {
+        if (count_ > 0) {
             *cursor_++ = static_cast<std::uint8_t>(buffer_);
-            buffer_ >>= 8;
-            count_ = count_ > 8 ? count_ - 8 : 0;
         }
+        count_ = 0;
+        buffer_ = 0;
         return static_cast<std::size_t>(cursor_ - out_->data());
     }
 
@@ -262,10 +290,6 @@ private:
     std::uint64_t buffer_ = 0;
     unsigned count_ = 0;
 };
-
-// A token: a literal byte (bit 31 clear) or a match (bit 31 set, length in bits 0..8, the index
-// of its distance among those tried in bits 9..10).
-constexpr std::uint32_t match_flag = 0x80000000u;
 
 // Some decoders (zlib's inflate for the code length code) refuse an incomplete code, which is
 // what a single used symbol gives: a second one is made up.
@@ -286,13 +310,17 @@ struct block {
     std::vector<std::uint32_t> tokens = std::vector<std::uint32_t>(block_tokens);
     std::size_t count = 0;
     std::array<std::uint32_t, litlen_symbols> litlen_freq{};
-    std::array<std::uint32_t, distance_symbols> distance_freq{};
+    // Matches per distance index (the last slot counts literals, unused).
+    std::array<std::uint32_t, no_distance + 1> distance_index_freq{};
 };
 
 void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, bool last,
                  bit_writer& bits) {
     auto& litlen_freq = b.litlen_freq;
-    auto& distance_freq = b.distance_freq;
+    std::array<std::uint32_t, distance_symbols> distance_freq{};
+    for (std::size_t k = 0; k < no_distance; ++k) {
+        distance_freq[distance_of[k].symbol] += b.distance_index_freq[k];
+    }
     litlen_freq[end_of_block] = 1;
     ensure_two_symbols(litlen_freq.data(), litlen_symbols);
     ensure_two_symbols(distance_freq.data(), distance_symbols);
@@ -394,37 +422,39 @@ void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, b
             bits.put(extra, rle_extra_bits[symbol]);
         }
     }
-    // A match's length code with its extra bits, and its distance's, each as one put().
-    std::array<std::uint32_t, max_match + 1> length_codes{};
-    std::array<std::uint8_t, max_match + 1> length_bits{};
+    // Each token's first part (a literal's code, or a length's code with its extra bits) and its
+    // second (a distance's code with its extra bits, or nothing).
+    std::array<std::uint32_t, first_symbols> first_codes{};
+    std::array<std::uint8_t, first_symbols> first_bits{};
+    for (unsigned byte = 0; byte < 256; ++byte) {
+        first_codes[byte] = litlen_codes[byte];
+        first_bits[byte] = lengths[byte];
+    }
     const auto& lengths_of = length_table();
     for (std::size_t length = min_match; length <= max_match; ++length) {
         const symbol_and_extra e = lengths_of[length];
-        length_codes[length] = litlen_codes[e.symbol] | std::uint32_t{e.extra_value}
-                                                            << lengths[e.symbol];
-        length_bits[length] = static_cast<std::uint8_t>(lengths[e.symbol] + e.extra_bits);
+        first_codes[256 + length] = litlen_codes[e.symbol] | std::uint32_t{e.extra_value}
+                                                                 << lengths[e.symbol];
+        first_bits[256 + length] = static_cast<std::uint8_t>(lengths[e.symbol] + e.extra_bits);
     }
-    std::array<std::uint32_t, 3> match_distance_codes{};
-    std::array<std::uint8_t, 3> match_distance_bits{};
-    for (std::size_t k = 0; k < 3; ++k) {
+    std::array<std::uint32_t, no_distance + 1> second_codes{};
+    std::array<std::uint8_t, no_distance + 1> second_bits{};
+    for (std::size_t k = 0; k < no_distance; ++k) {
         const symbol_and_extra e = distance_of[k];
         const unsigned code_bits = lengths[litlen_symbols + e.symbol];
-        match_distance_codes[k] = distance_codes[e.symbol] | std::uint32_t{e.extra_value}
-                                                                 << code_bits;
-        match_distance_bits[k] = static_cast<std::uint8_t>(code_bits + e.extra_bits);
+        second_codes[k] = distance_codes[e.symbol] | std::uint32_t{e.extra_value} << code_bits;
+        second_bits[k] = static_cast<std::uint8_t>(code_bits + e.extra_bits);
     }
     bit_writer local = bits;
     const std::uint32_t* tokens = b.tokens.data();
     for (std::size_t n = 0, count = b.count; n < count; ++n) {
         const std::uint32_t t = tokens[n];
-        if ((t & match_flag) == 0) {
-            local.put(litlen_codes[t], lengths[t]);
-            continue;
-        }
-        const std::uint32_t length = t & 0x1ff;
-        const std::uint32_t k = (t >> 9) & 3;
-        local.put(length_codes[length], length_bits[length]);
-        local.put(match_distance_codes[k], match_distance_bits[k]);
+        const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
+        const std::uint32_t k = t >> token_distance_shift;
+        // At most 7 + (15 + 5) + (15 + 13) = 55 bits before the flush.
+        local.add(first_codes[first], first_bits[first]);
+        local.add(second_codes[k], second_bits[k]);
+        local.flush();
     }
     bits = local;
     bits.put(litlen_codes[end_of_block], lengths[end_of_block]);
@@ -457,7 +487,7 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
     bit_writer bits(out);
     bits.start();
     thread_local block b;
-    const auto& lengths_of = length_table();
+    const auto& first_symbol = first_symbol_table();
     // data[0, ready) is final and in the Adler-32; the source is asked for more before a match
     // could read past `ready`, so the tokens are those of the whole image at once.
     std::size_t ready = source == nullptr ? size : 0;
@@ -470,24 +500,23 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
     std::size_t i = 0;
     do {
         b.litlen_freq.fill(0);
-        b.distance_freq.fill(0);
+        b.distance_index_freq.fill(0);
         // Locals, not b's fields, in the loop: see bit_writer.
         std::uint32_t* const tokens = b.tokens.data();
         std::uint32_t* const litlen_freq = b.litlen_freq.data();
-        std::uint32_t* const distance_freq = b.distance_freq.data();
+        std::uint32_t* const distance_index_freq = b.distance_index_freq.data();
         std::size_t count = 0;
+        // Without a branch on whether it is a match: which one it is varies from position to
+        // position in a detailed region, where a branch would be mispredicted often.
         const auto emit = [&](std::size_t best_length, std::size_t best_index) {
-            if (best_length >= min_match) {
-                tokens[count++] = match_flag | static_cast<std::uint32_t>(best_index << 9) |
-                                  static_cast<std::uint32_t>(best_length);
-                ++litlen_freq[lengths_of[best_length].symbol];
-                ++distance_freq[distance_of[best_index].symbol];
-                i += best_length;
-            } else {
-                tokens[count++] = data[i];
-                ++litlen_freq[data[i]];
-                ++i;
-            }
+            const bool match = best_length >= min_match;
+            const std::uint32_t first =
+                match ? static_cast<std::uint32_t>(256 + best_length) : std::uint32_t{data[i]};
+            const std::uint32_t k = match ? static_cast<std::uint32_t>(best_index) : no_distance;
+            tokens[count++] = first | k << token_distance_shift;
+            ++litlen_freq[first_symbol[first]];
+            ++distance_index_freq[k];
+            i += match ? best_length : 1;
         };
         while (i < size && count < block_tokens) {
             if (ready - i < max_match && ready < size) {
@@ -510,14 +539,16 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
                     if (load_u24(here - d0) == head) {
                         best_length = match_length(here, here - d0, max_match);
                     }
-                    if (best_length < max_match && load_u24(here - d1) == head) {
+                    if (best_length < max_match && load_u24(here - d1) == head &&
+                        here[best_length] == here[best_length - d1]) {
                         const std::size_t length = match_length(here, here - d1, max_match);
                         if (length > best_length) {
                             best_length = length;
                             best_index = 1;
                         }
                     }
-                    if (best_length < max_match && load_u24(here - d2) == head) {
+                    if (best_length < max_match && load_u24(here - d2) == head &&
+                        here[best_length] == here[best_length - d2]) {
                         const std::size_t length = match_length(here, here - d2, max_match);
                         if (length > best_length) {
                             best_length = length;
