@@ -1,3 +1,5 @@
+#include "sanitizer_build.hpp"
+
 #include <halfway/server/app_state.hpp>
 #include <halfway/server/metrics.hpp>
 
@@ -5,6 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <sstream>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -79,6 +84,28 @@ std::vector<std::string> stat_fields_after_comm(const std::string& stat) {
     return {std::istream_iterator<std::string>(rest), std::istream_iterator<std::string>()};
 }
 
+// What glibc's malloc has handed out and what it holds from the system for that, all arenas
+// together: RSS alone cannot tell memory still in use from freed memory the allocator keeps
+// (fragmentation), which is what an operator, or the soak, needs to know to call growth a leak.
+void append_heap_exposition(std::string& out) {
+#if defined(__GLIBC__)
+    if constexpr (allocator_is_glibc_malloc) {
+        const struct mallinfo2 heap = mallinfo2();
+        write_header(out, "halfway_heap_in_use_bytes", "gauge",
+                     "Bytes allocated by malloc and not freed (glibc mallinfo2: uordblks + "
+                     "hblkhd).");
+        write_sample(out, "halfway_heap_in_use_bytes", "",
+                     std::to_string(heap.uordblks + heap.hblkhd));
+        write_header(out, "halfway_heap_held_bytes", "gauge",
+                     "Bytes malloc holds from the system, in use or free (glibc mallinfo2: "
+                     "arena + hblkhd).");
+        write_sample(out, "halfway_heap_held_bytes", "", std::to_string(heap.arena + heap.hblkhd));
+    }
+#else
+    (void)out;
+#endif
+}
+
 } // namespace
 
 std::string process_exposition() {
@@ -125,6 +152,7 @@ std::string process_exposition() {
         write_header(out, "process_open_fds", "gauge", "Number of open file descriptors.");
         write_sample(out, "process_open_fds", "", std::to_string(open_fds));
     }
+    append_heap_exposition(out);
     rlimit descriptors{};
     if (getrlimit(RLIMIT_NOFILE, &descriptors) == 0) {
         write_header(out, "process_max_fds", "gauge", "Maximum number of open file descriptors.");

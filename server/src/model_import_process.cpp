@@ -1,3 +1,5 @@
+#include "sanitizer_build.hpp"
+
 #include <halfway/server/model_import_process.hpp>
 
 #include <algorithm>
@@ -19,17 +21,9 @@
 namespace halfway::server {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool address_limit_possible = false;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool address_limit_possible = false;
-#else
-constexpr bool address_limit_possible = true;
-#endif
-#else
-constexpr bool address_limit_possible = true;
-#endif
+// AddressSanitizer reserves terabytes of shadow address space: an address-space limit would
+// make the importer fail to start.
+constexpr bool address_limit_possible = !built_with_address_sanitizer;
 
 // The importer's exit statuses (tools/import/import_worker_main.cpp).
 constexpr int exit_refused = 1;

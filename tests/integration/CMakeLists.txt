@@ -10,7 +10,14 @@ if(halfway_sanitize STREQUAL "thread") # lower-cased in cmake/halfway_warnings.c
 else()
     set(halfway_daemon_test_timeout 300)
 endif()
-set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout})
+# A sanitizer replaces malloc, and the daemon then reports no glibc heap figures on /metrics.
+if(halfway_sanitize_flags)
+    set(halfway_daemon_allocator sanitizer)
+else()
+    set(halfway_daemon_allocator glibc)
+endif()
+set_tests_properties(daemon PROPERTIES LABELS integration TIMEOUT ${halfway_daemon_test_timeout}
+                     ENVIRONMENT HALFWAY_TEST_ALLOCATOR=${halfway_daemon_allocator})
 
 # The daemon's log: --log-format json (every stderr line one object; a request's fields true to
 # what the client saw, a cache hit among them), HALFWAY_LOG_FORMAT, the text format's timestamps.

@@ -390,6 +390,23 @@ def check_process_metrics(daemon, samples, scraped_between):
     check(abs(metric(samples, "process_open_fds") - fds) <= 2,
           "metrics: process_open_fds is the daemon's descriptor count",
           (metric(samples, "process_open_fds"), fds))
+    # glibc's heap figures: present unless a sanitizer replaced malloc (tests/integration/
+    # CMakeLists.txt says which), the bytes in use within those malloc holds, both within the
+    # address space and the heap in use at least what the daemon's caches hold right now.
+    heap_names = ("halfway_heap_in_use_bytes", "halfway_heap_held_bytes")
+    if os.environ.get("HALFWAY_TEST_ALLOCATOR", "glibc") == "glibc":
+        in_use, held = (metric(samples, name) for name in heap_names)
+        cached = sum(metric(samples, name) for name in (
+            "halfway_result_cache_bytes", "halfway_geometry_cache_bytes",
+            "halfway_mesh_cache_bytes", "halfway_mesh_store_bytes"))
+        check(all(name in {key[0] for key in samples} for name in heap_names) and
+              max(cached, 1) <= in_use <= held <= virtual,
+              "metrics: the heap in use is within what malloc holds and holds the caches",
+              (in_use, held, cached, virtual))
+    else:
+        check(not any(name in {key[0] for key in samples} for name in heap_names),
+              "metrics: no glibc heap figures where a sanitizer replaced malloc",
+              [key for key in samples if key[0] in heap_names])
     with open(f"/proc/{pid}/limits") as limits:
         soft = next(line.split()[3] for line in limits if line.startswith("Max open files"))
     check(metric(samples, "process_max_fds") == (float("inf") if soft == "unlimited"
