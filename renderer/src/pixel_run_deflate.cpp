@@ -77,7 +77,8 @@ const std::array<symbol_and_extra, max_match + 1>& length_table() {
 
 // A token: bits 0..9 hold a literal byte (0..255) or 256 + a match's length (259..514), bits
 // 10..11 the index of the match's distance among those tried, or no_distance for a literal. Both
-// kinds are written the same way, through two tables, so that writing takes no branch on it.
+// kinds are written the same way, through two tables, so that writing a block where literals
+// and matches alternate unpredictably (a detailed region) takes no branch on the kind.
 constexpr unsigned token_distance_shift = 10;
 constexpr std::uint32_t no_distance = 3;
 constexpr unsigned first_symbols = 256 + max_match + 1;
@@ -447,14 +448,45 @@ void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, b
     }
     bit_writer local = bits;
     const std::uint32_t* tokens = b.tokens.data();
-    for (std::size_t n = 0, count = b.count; n < count; ++n) {
-        const std::uint32_t t = tokens[n];
-        const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
-        const std::uint32_t k = t >> token_distance_shift;
-        // At most 7 + (15 + 5) + (15 + 13) = 55 bits before the flush.
-        local.add(first_codes[first], first_bits[first]);
-        local.add(second_codes[k], second_bits[k]);
-        local.flush();
+    const std::size_t count = b.count;
+    const std::size_t matches =
+        b.distance_index_freq[0] + b.distance_index_freq[1] + b.distance_index_freq[2];
+    if (matches * 16 <= count) {
+        // Nearly all literals (noise, grain): a branch on the kind is predicted right, and two
+        // tokens fit between flushes when each match flushes before its distance (at most
+        // 7 + 20 + 28 bits).
+        std::size_t n = 0;
+        for (; n + 2 <= count; n += 2) {
+            for (std::size_t j = n; j < n + 2; ++j) {
+                const std::uint32_t t = tokens[j];
+                const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
+                local.add(first_codes[first], first_bits[first]);
+                if ((t >> token_distance_shift) != no_distance) {
+                    local.flush();
+                    local.add(second_codes[t >> token_distance_shift],
+                              second_bits[t >> token_distance_shift]);
+                }
+            }
+            local.flush();
+        }
+        for (; n < count; ++n) {
+            const std::uint32_t t = tokens[n];
+            const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
+            const std::uint32_t k = t >> token_distance_shift;
+            local.add(first_codes[first], first_bits[first]);
+            local.add(second_codes[k], second_bits[k]);
+            local.flush();
+        }
+    } else {
+        for (std::size_t n = 0; n < count; ++n) {
+            const std::uint32_t t = tokens[n];
+            const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
+            const std::uint32_t k = t >> token_distance_shift;
+            // At most 7 + (15 + 5) + (15 + 13) = 55 bits before the flush.
+            local.add(first_codes[first], first_bits[first]);
+            local.add(second_codes[k], second_bits[k]);
+            local.flush();
+        }
     }
     bits = local;
     bits.put(litlen_codes[end_of_block], lengths[end_of_block]);
@@ -500,23 +532,30 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
     std::size_t i = 0;
     do {
         b.litlen_freq.fill(0);
-        b.distance_index_freq.fill(0);
         // Locals, not b's fields, in the loop: see bit_writer.
         std::uint32_t* const tokens = b.tokens.data();
         std::uint32_t* const litlen_freq = b.litlen_freq.data();
-        std::uint32_t* const distance_index_freq = b.distance_index_freq.data();
+        // In registers, not an array indexed by the distance: a run of matches at one distance
+        // would otherwise increment one memory word, each increment waiting for the last.
+        std::uint32_t matches_at_0 = 0;
+        std::uint32_t matches_at_1 = 0;
+        std::uint32_t matches_at_2 = 0;
         std::size_t count = 0;
-        // Without a branch on whether it is a match: which one it is varies from position to
-        // position in a detailed region, where a branch would be mispredicted often.
         const auto emit = [&](std::size_t best_length, std::size_t best_index) {
-            const bool match = best_length >= min_match;
-            const std::uint32_t first =
-                match ? static_cast<std::uint32_t>(256 + best_length) : std::uint32_t{data[i]};
-            const std::uint32_t k = match ? static_cast<std::uint32_t>(best_index) : no_distance;
-            tokens[count++] = first | k << token_distance_shift;
-            ++litlen_freq[first_symbol[first]];
-            ++distance_index_freq[k];
-            i += match ? best_length : 1;
+            if (best_length >= min_match) {
+                const auto first = static_cast<std::uint32_t>(256 + best_length);
+                tokens[count++] = first | static_cast<std::uint32_t>(best_index)
+                                              << token_distance_shift;
+                ++litlen_freq[first_symbol[first]];
+                matches_at_0 += best_index == 0 ? 1 : 0;
+                matches_at_1 += best_index == 1 ? 1 : 0;
+                matches_at_2 += best_index == 2 ? 1 : 0;
+                i += best_length;
+            } else {
+                tokens[count++] = data[i] | no_distance << token_distance_shift;
+                ++litlen_freq[data[i]];
+                ++i;
+            }
         };
         while (i < size && count < block_tokens) {
             if (ready - i < max_match && ready < size) {
@@ -572,6 +611,7 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
             emit(best_length, best_index);
         }
         b.count = count;
+        b.distance_index_freq = {matches_at_0, matches_at_1, matches_at_2, 0};
         write_block(b, distance_of, i >= size, bits);
     } while (i < size);
     const std::size_t length = bits.finish();
