@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <variant>
 
 namespace halfway::renderer {
@@ -92,6 +93,43 @@ bool needs_depth_test(const protocol::scene& scene, const std::vector<object_dra
     const bool all_translucent =
         std::none_of(scene.objects.begin(), scene.objects.end(), is_opaque);
     return !(translucent_inside && all_translucent);
+}
+
+std::optional<window_rect> window_bounds(const protocol::object& object, glm::dvec3 box_centre,
+                                         glm::dvec3 box_half_extent, const glm::dmat4& view,
+                                         const glm::dmat4& projection, std::uint32_t width,
+                                         std::uint32_t height) {
+    const glm::dmat4 clip_from_object = projection * view * object.model;
+    double low_x = std::numeric_limits<double>::infinity();
+    double low_y = low_x;
+    double high_x = -low_x;
+    double high_y = -low_x;
+    for (int corner = 0; corner < 8; ++corner) {
+        const glm::dvec3 sign((corner & 1) ? 1 : -1, (corner & 2) ? 1 : -1, (corner & 4) ? 1 : -1);
+        const glm::dvec4 clip =
+            clip_from_object * glm::dvec4(box_centre + sign * box_half_extent, 1);
+        if (!(clip.w > 0)) { // NaN too
+            return std::nullopt;
+        }
+        // Window coordinates: NDC [-1, 1] to [0, width] and [0, height].
+        const double x = (clip.x / clip.w + 1) * 0.5 * width;
+        const double y = (clip.y / clip.w + 1) * 0.5 * height;
+        if (!std::isfinite(x) || !std::isfinite(y)) {
+            return std::nullopt;
+        }
+        low_x = std::min(low_x, x);
+        low_y = std::min(low_y, y);
+        high_x = std::max(high_x, x);
+        high_y = std::max(high_y, y);
+    }
+    const auto clamp_to = [](double v, std::uint32_t size) {
+        return static_cast<std::int32_t>(std::clamp(v, 0.0, static_cast<double>(size)));
+    };
+    const std::int32_t x0 = clamp_to(std::floor(low_x) - 1, width);
+    const std::int32_t y0 = clamp_to(std::floor(low_y) - 1, height);
+    const std::int32_t x1 = clamp_to(std::ceil(high_x) + 1, width);
+    const std::int32_t y1 = clamp_to(std::ceil(high_y) + 1, height);
+    return window_rect{x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
 } // namespace halfway::renderer

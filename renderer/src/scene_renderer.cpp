@@ -300,6 +300,45 @@ void set_object_uniforms(GLuint program, const protocol::scene& scene,
     HALFWAY_GL_CHECK("object uniforms");
 }
 
+// The union of the objects' window_bounds in a width x height target, or nullopt where that is
+// the whole target (a box reaching behind the eye, or boxes covering it all): then a scissor
+// would cut nothing.
+std::optional<window_rect>
+window_bounds_of_objects(const protocol::scene& scene,
+                         const std::vector<std::shared_ptr<const uploaded_mesh>>& meshes,
+                         const glm::dmat4& view, const glm::dmat4& projection, std::uint32_t width,
+                         std::uint32_t height) {
+    std::int32_t x0 = static_cast<std::int32_t>(width);
+    std::int32_t y0 = static_cast<std::int32_t>(height);
+    std::int32_t x1 = 0;
+    std::int32_t y1 = 0;
+    for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+        if (meshes[i]->index_count == 0) {
+            continue;
+        }
+        const auto bounds = window_bounds(scene.objects[i], meshes[i]->centre,
+                                          meshes[i]->half_extent, view, projection, width, height);
+        if (!bounds) {
+            return std::nullopt;
+        }
+        if (bounds->width > 0 && bounds->height > 0) {
+            x0 = std::min(x0, bounds->x);
+            y0 = std::min(y0, bounds->y);
+            x1 = std::max(x1, bounds->x + bounds->width);
+            y1 = std::max(y1, bounds->y + bounds->height);
+        }
+    }
+    if (x1 <= x0 || y1 <= y0) {
+        return window_rect{}; // nothing drawn reaches the target
+    }
+    const window_rect reach{x0, y0, x1 - x0, y1 - y0};
+    if (reach ==
+        window_rect{0, 0, static_cast<std::int32_t>(width), static_cast<std::int32_t>(height)}) {
+        return std::nullopt;
+    }
+    return reach;
+}
+
 // The framebuffer of one image size and format, kept between jobs of the same shape.
 struct render_target {
     struct shape {
@@ -600,6 +639,7 @@ void scene_renderer::impl::reset_draw_state() {
     glDisable(GL_BLEND);
     glDepthMask(GL_TRUE);
     glDisable(GL_CULL_FACE);
+    glDisable(GL_SCISSOR_TEST);
     glFrontFace(GL_CCW);
     glBindVertexArray(0);
     glUseProgram(0);
@@ -693,6 +733,16 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         const GLuint id = std::get<GLuint>(program);
         glUseProgram(id);
         glBindVertexArray(vertex_layout.id());
+        // The draws, and nothing else (the clears above cover the whole image; the resolve and
+        // the read-back below are not scissored), are limited to the pixels the objects' boxes
+        // reach (window_bounds).
+        if (const auto reach = options.full_pipeline
+                                   ? std::nullopt
+                                   : window_bounds_of_objects(scene, meshes, view, projection,
+                                                              key.width, key.height)) {
+            glEnable(GL_SCISSOR_TEST);
+            glScissor(reach->x, reach->y, reach->width, reach->height);
+        }
         // Opaque objects first in scene order, then the translucent ones back to front by
         // the eye-space depth of their box centre (docs/protocol.md section 2).
         std::vector<std::size_t> order(scene.objects.size());
@@ -769,6 +819,7 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
         glDepthMask(GL_TRUE);
         glDisable(GL_CULL_FACE);
         glFrontFace(GL_CCW);
+        glDisable(GL_SCISSOR_TEST);
         glBindVertexArray(0);
         glUseProgram(0);
     }

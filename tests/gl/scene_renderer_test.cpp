@@ -783,7 +783,8 @@ TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
 // renderer/draw_rules.hpp leaves out back faces and the depth test where they cannot change a
 // pixel. By default (no culling; the depth test left out only for translucent-only scenes)
 // every 8-bit and float sample is the same as with every face drawn and the depth test on
-// (render_options::full_pipeline). With cull_back_faces, where the rules must not apply
+// (render_options::full_pipeline), which also draws without the scissor to the objects' window
+// bounds. With cull_back_faces, where the rules must not apply
 // (overlapping spheres, a camera inside a sphere, a translucent sphere, a near plane cutting a
 // box, a spindle torus) so is every sample; where they apply (a lone sphere, a mirrored cone, a
 // box under multisampling) so is every sample but the few on the silhouette where the full
@@ -813,6 +814,19 @@ TEST_F(SceneRenderer, LeftOutWorkChangesNoPixel) {
          false},
         {R"("objects": [{"mesh": {"torus": {"major_radius": 0.1, "minor_radius": 0.8, "slices": 12, "stacks": 12}}, "transform": [{"rotate": {"angle": 60, "axis": [1, 0, 0]}}]}])",
          false},
+        // The scissor to the objects' window bounds (window_bounds): an object across the
+        // window's edge in a wide image, two in opposite corners with a third out of view,
+        // supersampled columns (8 samples), an orthographic camera.
+        {R"("image": {"width": 160, "height": 96}, "objects": [{"mesh": {"sphere": {"radius": 0.6}}, "transform": [{"translate": [-1.5, 0.4, 0]}]}])",
+         true},
+        {R"("objects": [{"mesh": {"sphere": {"radius": 0.3}}, "transform": [{"translate": [-0.9, -0.9, 0]}]},
+                        {"mesh": {"sphere": {"radius": 0.3}}, "transform": [{"translate": [0.9, 0.9, 0]}]},
+                        {"mesh": {"box": {}}, "transform": [{"translate": [9, 0, 0]}]}])",
+         true},
+        {R"("image": {"width": 64, "height": 64, "samples": 8}, "objects": [{"mesh": {"sphere": {"radius": 0.4}}, "transform": [{"translate": [0.7, -0.2, 0]}]}])",
+         true},
+        {R"("camera": {"projection": "orthographic"}, "objects": [{"mesh": {"cone": {}}, "transform": [{"translate": [0.5, 0.3, 0]}, {"scale": [0.4, 0.4, 0.4]}]}])",
+         true},
     };
     for (const auto& c : cases) {
         std::string text = std::string("{") + light + ", " + c.objects + "}";

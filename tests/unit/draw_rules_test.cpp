@@ -12,6 +12,7 @@
 #include <array>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -247,3 +248,120 @@ TEST(DrawRules, DepthStaysWhereSomethingCanHideSomething) {
 }
 
 } // namespace
+
+namespace {
+
+struct projected {
+    std::optional<renderer::window_rect> bounds;
+    // Every vertex of the built mesh in window coordinates (all in front of the eye here).
+    std::vector<glm::dvec2> vertices;
+};
+
+// window_bounds of a one-object scene, and, to hold it against, each vertex of the built mesh
+// projected on its own (the rasteriser's input, where window_bounds uses only the box).
+projected project(const protocol::scene& scene) {
+    const glm::dmat4 view = renderer::look_at(scene.view.eye, scene.view.at, scene.view.up);
+    const glm::dmat4 projection = renderer::projection_matrix(
+        scene.view, double(scene.image.width) / double(scene.image.height));
+    const auto& object = scene.objects.front();
+    const renderer::mesh_data mesh = renderer::build_mesh(object.shape);
+    glm::dvec3 low(std::numeric_limits<double>::infinity());
+    glm::dvec3 high = -low;
+    for (const auto& p : mesh.positions) {
+        low = glm::min(low, p);
+        high = glm::max(high, p);
+    }
+    projected out;
+    out.bounds = renderer::window_bounds(object, (low + high) / 2.0, (high - low) / 2.0, view,
+                                         projection, scene.image.width, scene.image.height);
+    for (const auto& p : mesh.positions) {
+        const glm::dvec4 clip = projection * view * object.model * glm::dvec4(p, 1);
+        out.vertices.emplace_back((clip.x / clip.w + 1) * 0.5 * scene.image.width,
+                                  (clip.y / clip.w + 1) * 0.5 * scene.image.height);
+    }
+    return out;
+}
+
+// Every vertex inside the window lies in the rect with a pixel to spare on every side (the
+// rect's edge may be the window's).
+void expect_holds_every_vertex(const protocol::scene& scene, const projected& p) {
+    ASSERT_TRUE(p.bounds);
+    const renderer::window_rect& r = *p.bounds;
+    for (const glm::dvec2& v : p.vertices) {
+        if (v.x < 0 || v.y < 0 || v.x > scene.image.width || v.y > scene.image.height) {
+            continue;
+        }
+        EXPECT_TRUE((r.x == 0 || v.x >= r.x + 1) && (r.y == 0 || v.y >= r.y + 1) &&
+                    (r.x + r.width == int(scene.image.width) || v.x <= r.x + r.width - 1) &&
+                    (r.y + r.height == int(scene.image.height) || v.y <= r.y + r.height - 1))
+            << "vertex (" << v.x << ", " << v.y << ") outside " << r.x << " " << r.y << " "
+            << r.width << " " << r.height;
+    }
+}
+
+} // namespace
+
+TEST(DrawRules, TheWindowBoundsHoldEveryVertexAndLeaveTheRestOut) {
+    // A small sphere: a rect well inside the 512² window, holding every vertex.
+    const auto small = parse(R"({"image": {"width": 512, "height": 512},
+        "objects": [{"mesh": {"sphere": {"radius": 0.4, "slices": 64, "stacks": 32}}}]})");
+    const projected sphere = project(small);
+    expect_holds_every_vertex(small, sphere);
+    EXPECT_GT(sphere.bounds->x, 0);
+    EXPECT_LT(sphere.bounds->width, 300);
+    EXPECT_LT(sphere.bounds->height, 300);
+    // S1's unit sphere at distance 3 with fovy 45: the nearest face of its box (z = 1, 2 from
+    // the eye) reaches 1 / (2 tan 22.5°) = 1.21 half windows from the centre, past the window's
+    // edge, so the rect is the whole window (the sphere itself spans 0.85 of it).
+    const auto s1 = parse(R"({"image": {"width": 512, "height": 512},
+                              "objects": [{"mesh": {"sphere": {"slices": 64, "stacks": 32}}}]})");
+    const projected unit = project(s1);
+    ASSERT_TRUE(unit.bounds);
+    EXPECT_EQ(*unit.bounds, (renderer::window_rect{0, 0, 512, 512}));
+    // Across the left edge of a wide window: clipped to it, every vertex inside still held.
+    const auto edge = parse(R"({"image": {"width": 160, "height": 96},
+        "objects": [{"mesh": {"sphere": {"radius": 0.6}}, "transform": [{"translate": [-1.5, 0.4, 0]}]}]})");
+    const projected across = project(edge);
+    expect_holds_every_vertex(edge, across);
+    EXPECT_EQ(across.bounds->x, 0);
+    EXPECT_LT(across.bounds->width, 160);
+    // Mirrored, squashed and turned; and under an orthographic camera.
+    for (
+        const char* object :
+        {R"({"mesh": {"cone": {}}, "transform": [{"scale": [-0.3, 0.5, 2]}, {"rotate": {"angle": 70, "axis": [1, 1, 0]}}]})",
+         R"({"mesh": {"torus": {}}, "transform": [{"translate": [0.6, -0.5, -4]}]})"}) {
+        for (const char* camera : {"{}", R"({"projection": "orthographic"})"}) {
+            const auto scene = parse(one_object(object, camera));
+            const projected p = project(scene);
+            expect_holds_every_vertex(scene, p);
+        }
+    }
+    // Wholly out of view: an empty rect (nothing to draw, nothing drawn).
+    const auto away =
+        parse(one_object(R"({"mesh": {"box": {}}, "transform": [{"translate": [9, 0, 0]}]})"));
+    const projected out = project(away);
+    ASSERT_TRUE(out.bounds);
+    EXPECT_TRUE(out.bounds->width == 0 || out.bounds->height == 0);
+}
+
+TEST(DrawRules, ABoxReachingBehindTheEyeMayCoverAnyPixel) {
+    // The eye inside the sphere's box, and a box that passes beside and behind the eye: a
+    // corner at or behind the eye plane, where projected corners no longer bound the image.
+    for (
+        const auto& [object, camera] : std::vector<std::pair<std::string, std::string>>{
+            {R"({"mesh": {"sphere": {"radius": 2}}})", R"({"eye": [0, 0, 0.5], "at": [0, 0, -1]})"},
+            {R"({"mesh": {"box": {"size": [0.2, 0.2, 8]}}, "transform": [{"translate": [0.5, 0, 0]}]})",
+             "{}"},
+        }) {
+        const auto scene = parse(one_object(object, camera));
+        EXPECT_FALSE(project(scene).bounds) << object;
+    }
+    // Coordinates near what double holds: any pixel, or the whole window, and never less.
+    for (const char* scale : {"1e300", "1e308"}) {
+        const auto huge =
+            parse(one_object(std::string(R"({"mesh": {"box": {}}, "transform": [{"scale": [)") +
+                             scale + ", " + scale + ", 1]}]}"));
+        const auto bounds = project(huge).bounds;
+        EXPECT_TRUE(!bounds || *bounds == (renderer::window_rect{0, 0, 512, 512})) << scale;
+    }
+}

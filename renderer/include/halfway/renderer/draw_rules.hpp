@@ -1,14 +1,18 @@
 #pragma once
 
-// Which per-frame work a scene provably does not need: back faces no sample can show, and a
-// depth test that can reject nothing. Pure geometry, no GL: scene_renderer applies the answers,
-// draw_rules_test checks the rules, and scene_renderer_test checks that the image is the same,
-// pixel for pixel, as with the depth test on and no face culled (render_options::full_pipeline).
+// Which per-frame work a scene provably does not need: back faces no sample can show, a depth
+// test that can reject nothing, and the pixels no object can reach. Pure geometry, no GL:
+// scene_renderer applies the answers, draw_rules_test checks the rules, and scene_renderer_test
+// checks that the image is the same, pixel for pixel, as with the depth test on and no face culled
+// (render_options::full_pipeline).
 
 #include <halfway/protocol/scene.hpp>
 
 #include <glm/glm.hpp>
 
+#include <compare>
+#include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace halfway::renderer {
@@ -71,5 +75,27 @@ object_draw plan_object_draw(const protocol::object& object, glm::dvec3 box_cent
 //   front, blended), so the test only ever compares with the cleared far depth, and every
 //   sample is nearer than that.
 bool needs_depth_test(const protocol::scene& scene, const std::vector<object_draw>& draws);
+
+// A rectangle of window pixels, GL's way: x right and y up from the bottom-left corner.
+struct window_rect {
+    std::int32_t x = 0;
+    std::int32_t y = 0;
+    std::int32_t width = 0;
+    std::int32_t height = 0;
+    auto operator<=>(const window_rect&) const = default;
+};
+
+// The pixels of a width x height window that the object's box can cover, and so every sample
+// its triangles can make: the box's 8 corners projected, their bounds widened by one pixel each
+// way (rounding between double here and the rasteriser's float; an MSAA sample lies inside its
+// pixel) and clipped to the window. Conservative: a projective map takes the box to the hull of
+// the corners' images while every corner is in front of the eye, and clipping a triangle only
+// takes parts of it away. Nullopt, meaning "any pixel", when a corner is at or behind the eye
+// plane (clip w <= 0: the hull no longer holds) or a coordinate is not finite. An empty rect
+// (width or height 0) when the box projects wholly outside the window.
+std::optional<window_rect> window_bounds(const protocol::object& object, glm::dvec3 box_centre,
+                                         glm::dvec3 box_half_extent, const glm::dmat4& view,
+                                         const glm::dmat4& projection, std::uint32_t width,
+                                         std::uint32_t height);
 
 } // namespace halfway::renderer
