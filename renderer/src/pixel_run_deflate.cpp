@@ -579,7 +579,7 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
                         best_length = match_length(here, here - d0, max_match);
                     }
                     if (best_length < max_match && load_u24(here - d1) == head &&
-                        here[best_length] == here[best_length - d1]) {
+                        here[best_length] == (here - d1)[best_length]) {
                         const std::size_t length = match_length(here, here - d1, max_match);
                         if (length > best_length) {
                             best_length = length;
@@ -587,7 +587,7 @@ void pixel_run_deflate(const std::uint8_t* data, std::size_t size, std::size_t p
                         }
                     }
                     if (best_length < max_match && load_u24(here - d2) == head &&
-                        here[best_length] == here[best_length - d2]) {
+                        here[best_length] == (here - d2)[best_length]) {
                         const std::size_t length = match_length(here, here - d2, max_match);
                         if (length > best_length) {
                             best_length = length;
