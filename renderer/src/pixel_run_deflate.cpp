@@ -451,6 +451,15 @@ void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, b
     const std::size_t count = b.count;
     const std::size_t matches =
         b.distance_index_freq[0] + b.distance_index_freq[1] + b.distance_index_freq[2];
+    // A token with no branch on its kind: two lookups and a flush, at most
+    // 7 + (15 + 5) + (15 + 13) = 55 bits before it.
+    const auto put_token = [&](std::uint32_t t) {
+        const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
+        const std::uint32_t k = t >> token_distance_shift;
+        local.add(first_codes[first], first_bits[first]);
+        local.add(second_codes[k], second_bits[k]);
+        local.flush();
+    };
     if (matches * 16 <= count) {
         // Nearly all literals (noise, grain): a branch on the kind is predicted right, and two
         // tokens fit between flushes when each match flushes before its distance (at most
@@ -470,22 +479,11 @@ void write_block(block& b, const std::array<symbol_and_extra, 3>& distance_of, b
             local.flush();
         }
         for (; n < count; ++n) {
-            const std::uint32_t t = tokens[n];
-            const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
-            const std::uint32_t k = t >> token_distance_shift;
-            local.add(first_codes[first], first_bits[first]);
-            local.add(second_codes[k], second_bits[k]);
-            local.flush();
+            put_token(tokens[n]);
         }
     } else {
         for (std::size_t n = 0; n < count; ++n) {
-            const std::uint32_t t = tokens[n];
-            const std::uint32_t first = t & ((1u << token_distance_shift) - 1);
-            const std::uint32_t k = t >> token_distance_shift;
-            // At most 7 + (15 + 5) + (15 + 13) = 55 bits before the flush.
-            local.add(first_codes[first], first_bits[first]);
-            local.add(second_codes[k], second_bits[k]);
-            local.flush();
+            put_token(tokens[n]);
         }
     }
     bits = local;
