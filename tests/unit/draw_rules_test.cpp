@@ -129,22 +129,42 @@ TEST(DrawRules, OnlyARingTorusIsClosedOutwardAndNoTorusIsConvex) {
     }
 }
 
-// The plan for every object of a scene, with each mesh's bounding box as the renderer finds it.
+// The scene's view and projection matrices, as the renderer makes them.
+struct scene_matrices {
+    glm::dmat4 view;
+    glm::dmat4 projection;
+};
+
+scene_matrices matrices_of(const protocol::scene& scene) {
+    return {renderer::look_at(scene.view.eye, scene.view.at, scene.view.up),
+            renderer::projection_matrix(scene.view,
+                                        double(scene.image.width) / double(scene.image.height))};
+}
+
+// A built mesh's bounding box as the renderer finds it.
+struct mesh_box {
+    glm::dvec3 centre;
+    glm::dvec3 half_extent;
+};
+
+mesh_box box_of(const renderer::mesh_data& mesh) {
+    glm::dvec3 low(std::numeric_limits<double>::infinity());
+    glm::dvec3 high = -low;
+    for (const auto& p : mesh.positions) {
+        low = glm::min(low, p);
+        high = glm::max(high, p);
+    }
+    return {(low + high) / 2.0, (high - low) / 2.0};
+}
+
+// The plan for every object of a scene.
 std::vector<renderer::object_draw> plan(const protocol::scene& scene) {
-    const glm::dmat4 view = renderer::look_at(scene.view.eye, scene.view.at, scene.view.up);
-    const glm::dmat4 projection = renderer::projection_matrix(
-        scene.view, double(scene.image.width) / double(scene.image.height));
+    const scene_matrices m = matrices_of(scene);
     std::vector<renderer::object_draw> draws;
     for (const auto& object : scene.objects) {
-        const renderer::mesh_data mesh = renderer::build_mesh(object.shape);
-        glm::dvec3 low(std::numeric_limits<double>::infinity());
-        glm::dvec3 high = -low;
-        for (const auto& p : mesh.positions) {
-            low = glm::min(low, p);
-            high = glm::max(high, p);
-        }
-        draws.push_back(renderer::plan_object_draw(object, (low + high) / 2.0, (high - low) / 2.0,
-                                                   view, scene.view, projection));
+        const mesh_box b = box_of(renderer::build_mesh(object.shape));
+        draws.push_back(renderer::plan_object_draw(object, b.centre, b.half_extent, m.view,
+                                                   scene.view, m.projection));
     }
     return draws;
 }
@@ -260,22 +280,15 @@ struct projected {
 // window_bounds of a one-object scene, and, to hold it against, each vertex of the built mesh
 // projected on its own (the rasteriser's input, where window_bounds uses only the box).
 projected project(const protocol::scene& scene) {
-    const glm::dmat4 view = renderer::look_at(scene.view.eye, scene.view.at, scene.view.up);
-    const glm::dmat4 projection = renderer::projection_matrix(
-        scene.view, double(scene.image.width) / double(scene.image.height));
+    const scene_matrices m = matrices_of(scene);
     const auto& object = scene.objects.front();
     const renderer::mesh_data mesh = renderer::build_mesh(object.shape);
-    glm::dvec3 low(std::numeric_limits<double>::infinity());
-    glm::dvec3 high = -low;
-    for (const auto& p : mesh.positions) {
-        low = glm::min(low, p);
-        high = glm::max(high, p);
-    }
+    const mesh_box b = box_of(mesh);
     projected out;
-    out.bounds = renderer::window_bounds(object, (low + high) / 2.0, (high - low) / 2.0, view,
-                                         projection, scene.image.width, scene.image.height);
+    out.bounds = renderer::window_bounds(object, b.centre, b.half_extent, m.view, m.projection,
+                                         scene.image.width, scene.image.height);
     for (const auto& p : mesh.positions) {
-        const glm::dvec4 clip = projection * view * object.model * glm::dvec4(p, 1);
+        const glm::dvec4 clip = m.projection * m.view * object.model * glm::dvec4(p, 1);
         out.vertices.emplace_back((clip.x / clip.w + 1) * 0.5 * scene.image.width,
                                   (clip.y / clip.w + 1) * 0.5 * scene.image.height);
     }
