@@ -152,7 +152,6 @@ std::string process_exposition() {
         write_header(out, "process_open_fds", "gauge", "Number of open file descriptors.");
         write_sample(out, "process_open_fds", "", std::to_string(open_fds));
     }
-    append_heap_exposition(out);
     rlimit descriptors{};
     if (getrlimit(RLIMIT_NOFILE, &descriptors) == 0) {
         write_header(out, "process_max_fds", "gauge", "Maximum number of open file descriptors.");
@@ -161,6 +160,7 @@ std::string process_exposition() {
                          ? std::string("+Inf")
                          : std::to_string(static_cast<std::uint64_t>(descriptors.rlim_cur)));
     }
+    append_heap_exposition(out);
     return out;
 }
 

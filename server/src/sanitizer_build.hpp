@@ -5,30 +5,26 @@
 
 #include <cstddef> // defines __GLIBC__ where the C library is glibc
 
+#if defined(__has_feature)
+#define HALFWAY_HAS_FEATURE(name) __has_feature(name)
+#else
+#define HALFWAY_HAS_FEATURE(name) 0
+#endif
+
 namespace halfway::server {
 
-#if defined(__SANITIZE_ADDRESS__)
-inline constexpr bool built_with_address_sanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-inline constexpr bool built_with_address_sanitizer = true;
+inline constexpr bool built_with_address_sanitizer =
+#if defined(__SANITIZE_ADDRESS__) || HALFWAY_HAS_FEATURE(address_sanitizer)
+    true;
 #else
-inline constexpr bool built_with_address_sanitizer = false;
-#endif
-#else
-inline constexpr bool built_with_address_sanitizer = false;
+    false;
 #endif
 
-#if defined(__SANITIZE_THREAD__)
-inline constexpr bool built_with_thread_sanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-inline constexpr bool built_with_thread_sanitizer = true;
+inline constexpr bool built_with_thread_sanitizer =
+#if defined(__SANITIZE_THREAD__) || HALFWAY_HAS_FEATURE(thread_sanitizer)
+    true;
 #else
-inline constexpr bool built_with_thread_sanitizer = false;
-#endif
-#else
-inline constexpr bool built_with_thread_sanitizer = false;
+    false;
 #endif
 
 // Both replace malloc with their own allocator, of which glibc's statistics know nothing.

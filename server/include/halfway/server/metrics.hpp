@@ -167,7 +167,8 @@ private:
 
 // The process_* metrics of the Prometheus client libraries (process_cpu_seconds_total,
 // process_resident_memory_bytes, ...) plus process_threads, for this process, read from
-// /proc/self; on a system without /proc, nothing.
+// /proc/self (on a system without /proc, none of them); then glibc malloc's heap figures
+// (halfway_heap_in_use_bytes, halfway_heap_held_bytes) where malloc is glibc's.
 std::string process_exposition();
 
 } // namespace halfway::server
