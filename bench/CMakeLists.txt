@@ -17,10 +17,10 @@ halfway_target_defaults(bench_pipeline)
 
 # The Halfway-Error prediction alone (bench/predict.cpp), from the predictor's sources without
 # GL or OpenImageIO, so that it runs under callgrind.
-add_executable(bench_predict predict.cpp ${PROJECT_SOURCE_DIR}/renderer/src/auto_tessellation.cpp
-                             ${PROJECT_SOURCE_DIR}/renderer/src/camera_matrices.cpp
-                             ${PROJECT_SOURCE_DIR}/renderer/src/normal_matrix.cpp
-                             ${PROJECT_SOURCE_DIR}/renderer/src/teapot.cpp)
+add_executable(bench_predict predict.cpp ${PROJECT_SOURCE_DIR}/renderer/src/prediction/auto_tessellation.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/geometry/camera_matrices.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/geometry/normal_matrix.cpp
+                             ${PROJECT_SOURCE_DIR}/renderer/src/geometry/teapot.cpp)
 target_include_directories(bench_predict PRIVATE ${PROJECT_SOURCE_DIR}/renderer/include
                                                  ${PROJECT_SOURCE_DIR}/renderer/src)
 target_link_libraries(bench_predict PRIVATE halfway::protocol)

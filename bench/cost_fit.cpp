@@ -37,9 +37,9 @@
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/encode.hpp>
-#include <halfway/renderer/render_cost.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/render_cost.hpp>
 
 #include <algorithm>
 #include <chrono>

@@ -16,9 +16,9 @@
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
-#include <halfway/renderer/encode.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <algorithm>
 #include <atomic>

@@ -30,8 +30,8 @@
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/encode.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -59,7 +59,7 @@ namespace renderer = halfway::renderer;
 using clock_type = std::chrono::steady_clock;
 using bytes_t = std::vector<unsigned char>;
 
-constexpr int fast_level = 1; // renderer/src/encode.cpp, preset "fast"
+constexpr int fast_level = 1; // renderer/src/encoding/encode.cpp, preset "fast"
 constexpr unsigned char up_filter = 2;
 
 double median(std::vector<double> v) {

@@ -8,7 +8,7 @@
 // to the scene's render time, all measured in this one run.
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>

@@ -14,8 +14,8 @@
 // The frames: S1 to S4 of bench/standard_scenes.hpp as rendered, "noise" (512² RGB, every
 // sample uniform random: the worst case for deflate) and "S1 + noise" (S1 with every sample
 // moved by -3..3: a dithered or grainy render, no flat regions left). Each candidate is the
-// product's PNG writer (renderer/src/png_writer.hpp: its own chunks, one deflate call over the
-// filtered image) with one deflate engine, level, zlib strategy and row filter.
+// product's PNG writer (renderer/src/encoding/png_writer.hpp: its own chunks, one deflate call over
+// the filtered image) with one deflate engine, level, zlib strategy and row filter.
 //
 // Every encoding is first checked to decode to exactly the source pixels twice: with zlib
 // (chunk CRCs, inflate of the IDAT stream, which checks the Adler-32, then the filters undone
@@ -24,18 +24,18 @@
 // alike; "speed-up" is today's median CPU time over the candidate's (on this shared machine the
 // wall time mostly measures the scheduler), "size" the candidate's bytes over today's.
 //
-// --lossy: the JPEG and WebP candidates (renderer/src/lossy_writer.hpp: libjpeg-turbo's
+// --lossy: the JPEG and WebP candidates (renderer/src/encoding/lossy_writer.hpp: libjpeg-turbo's
 // TurboJPEG and libwebp's advanced API, called directly) against OpenImageIO's JPEG and WebP
 // writers, at several qualities, libwebp methods and chroma subsamplings. Each encoding is
 // decoded with OpenImageIO and compared with the source samples: mean and largest absolute
 // error per sample (0..255); "size" is the bytes over the product's PNG `fast` preset's.
 
-#include "lossy_writer.hpp"
-#include "png_writer.hpp"
+#include "encoding/lossy_writer.hpp"
+#include "encoding/png_writer.hpp"
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>

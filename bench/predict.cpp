@@ -13,7 +13,7 @@
 #include "standard_scenes.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <algorithm>
 #include <cstdio>

@@ -18,8 +18,8 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/mesh_size.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <algorithm>
 #include <cstdio>

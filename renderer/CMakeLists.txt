@@ -7,34 +7,34 @@ find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 # PyImath library, so find_package fails unless unrelated packages are installed.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OpenImageIO REQUIRED IMPORTED_TARGET GLOBAL OpenImageIO)
-# The PNG writer (src/png_writer.cpp): libdeflate deflates, zlib is the measured alternative.
+# The PNG writer (src/encoding/png_writer.cpp): libdeflate deflates, zlib is the measured alternative.
 pkg_check_modules(libdeflate REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
-# JPEG and WebP (src/lossy_writer.cpp): called directly, faster than through OpenImageIO.
+# JPEG and WebP (src/encoding/lossy_writer.cpp): called directly, faster than through OpenImageIO.
 pkg_check_modules(libturbojpeg REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
 pkg_check_modules(libwebp REQUIRED IMPORTED_TARGET GLOBAL libwebp)
 find_package(ZLIB REQUIRED)
 
 add_library(halfway_renderer
-    src/auto_tessellation.cpp
-    src/camera_matrices.cpp
-    src/draw_rules.cpp
-    src/egl_platform.cpp
-    src/encode.cpp
+    src/encoding/encode.cpp
+    src/encoding/lossy_writer.cpp
+    src/encoding/pixel_run_deflate.cpp
+    src/encoding/png_writer.cpp
+    src/geometry/camera_matrices.cpp
+    src/geometry/draw_rules.cpp
+    src/geometry/mesh_builder.cpp
+    src/geometry/newell.cpp
+    src/geometry/normal_matrix.cpp
+    src/geometry/primitives.cpp
+    src/geometry/teapot.cpp
+    src/geometry/triangulate.cpp
+    src/gl/egl_platform.cpp
     src/gl/gl_check.cpp
+    src/gl/gl_context.cpp
     src/gl/gl_program.cpp
-    src/gl_context.cpp
-    src/lossy_writer.cpp
-    src/mesh_builder.cpp
-    src/newell.cpp
-    src/normal_matrix.cpp
-    src/pixel_run_deflate.cpp
-    src/png_writer.cpp
-    src/primitives.cpp
-    src/render_cost.cpp
-    src/scene_renderer.cpp
-    src/shader_variant.cpp
-    src/teapot.cpp
-    src/triangulate.cpp
+    src/gl/scene_renderer.cpp
+    src/gl/shader_variant.cpp
+    src/prediction/auto_tessellation.cpp
+    src/prediction/render_cost.cpp
 )
 add_library(halfway::renderer ALIAS halfway_renderer)
 target_include_directories(halfway_renderer PUBLIC include PRIVATE src)

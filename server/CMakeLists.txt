@@ -7,7 +7,7 @@ find_package(Threads REQUIRED)
 
 # The HTTP/1.1 client of the daemon's command-line clients (halfwayd --probe, halfway render
 # --server): sockets stay in server/, and the tool links this alone, not the daemon.
-add_library(halfway_http_client src/http_client.cpp)
+add_library(halfway_http_client src/http/http_client.cpp)
 add_library(halfway::http_client ALIAS halfway_http_client)
 target_include_directories(halfway_http_client PUBLIC include)
 target_link_libraries(halfway_http_client PRIVATE Boost::headers Threads::Threads)
@@ -15,41 +15,42 @@ target_compile_definitions(halfway_http_client PRIVATE BOOST_ASIO_NO_DEPRECATED)
 halfway_target_defaults(halfway_http_client)
 
 add_library(halfway_server
-    src/app_state.cpp
-    src/canary.cpp
-    src/cors.cpp
+    src/app/app_state.cpp
+    src/app/server_config.cpp
+    src/daemon/probe.cpp
+    src/daemon/server.cpp
+    src/endpoints/halfway_routes.cpp
     src/endpoints/jobs_endpoint.cpp
     src/endpoints/mesh_import.cpp
     src/endpoints/meshes_endpoint.cpp
-    src/mesh_library.cpp
     src/endpoints/operations_endpoint.cpp
     src/endpoints/render_endpoint.cpp
     src/endpoints/render_request.cpp
     src/endpoints/static_endpoint.cpp
-    src/error_pages.cpp
-    src/halfway_routes.cpp
-    src/http_negotiation.cpp
-    src/http_problem.cpp
-    src/http_session.cpp
-    src/job_queue.cpp
-    src/job_store.cpp
-    src/listener.cpp
-    src/local_job_service.cpp
-    src/logger.cpp
-    src/metrics.cpp
-    src/model_import_process.cpp
-    src/openapi_document.cpp
-    src/probe.cpp
-    src/redis_client.cpp
-    src/redis_job_service.cpp
-    src/render_flights.cpp
-    src/responses.cpp
-    src/result_cache.cpp
-    src/route_table.cpp
-    src/server.cpp
-    src/server_config.cpp
-    src/static_files.cpp
-    src/worker_pool.cpp
+    src/http/cors.cpp
+    src/http/http_negotiation.cpp
+    src/http/http_problem.cpp
+    src/http/http_session.cpp
+    src/http/listener.cpp
+    src/http/responses.cpp
+    src/http/route_table.cpp
+    src/http/static_files.cpp
+    src/jobs/job_queue.cpp
+    src/jobs/job_store.cpp
+    src/jobs/local_job_service.cpp
+    src/jobs/redis_client.cpp
+    src/jobs/redis_job_service.cpp
+    src/jobs/render_flights.cpp
+    src/jobs/result_cache.cpp
+    src/jobs/worker_pool.cpp
+    src/meshes/mesh_library.cpp
+    src/meshes/model_import_process.cpp
+    src/ops/build_info.cpp
+    src/ops/canary.cpp
+    src/ops/error_pages.cpp
+    src/ops/logger.cpp
+    src/ops/metrics.cpp
+    src/ops/openapi_document.cpp
 )
 add_library(halfway::server ALIAS halfway_server)
 target_include_directories(halfway_server PUBLIC include PRIVATE src)
@@ -69,7 +70,7 @@ halfway_target_defaults(halfway_server)
 halfway_embed(TARGET halfway_server NAMESPACE halfway::server SYMBOL openapi_json
               FILE openapi.json)
 
-add_executable(halfwayd src/halfwayd_main.cpp)
+add_executable(halfwayd src/daemon/halfwayd_main.cpp)
 target_link_libraries(halfwayd PRIVATE halfway::server)
 target_compile_definitions(halfwayd PRIVATE HALFWAY_VERSION="${PROJECT_VERSION}")
 halfway_target_defaults(halfwayd)

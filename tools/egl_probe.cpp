@@ -6,7 +6,7 @@
 // Without --device it reads HALFWAY_EGL_DEVICE as the server does. Exit status: 0 a context
 // was created and is healthy, 1 none could be created (the JSON has the attempts), 2 usage.
 
-#include <halfway/renderer/gl_context.hpp>
+#include <halfway/renderer/gl/gl_context.hpp>
 
 #include <nlohmann/json.hpp>
 

@@ -20,10 +20,10 @@
 #include <halfway/protocol/build_version.hpp>
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
-#include <halfway/renderer/encode.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
-#include <halfway/server/http_client.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
+#include <halfway/server/http/http_client.hpp>
 
 #include <charconv>
 #include <chrono>

@@ -50,17 +50,18 @@ endif()
 find_package(ZLIB REQUIRED)
 halfway_add_fuzzer(http_headers
                    SOURCES http_headers_fuzzer.cpp
-                           ${PROJECT_SOURCE_DIR}/server/src/http_negotiation.cpp
-                           ${PROJECT_SOURCE_DIR}/renderer/src/encode.cpp
-                           ${PROJECT_SOURCE_DIR}/renderer/src/png_writer.cpp
-                           ${PROJECT_SOURCE_DIR}/renderer/src/pixel_run_deflate.cpp
-                           ${PROJECT_SOURCE_DIR}/renderer/src/lossy_writer.cpp
+                           ${PROJECT_SOURCE_DIR}/server/src/http/http_negotiation.cpp
+                           ${PROJECT_SOURCE_DIR}/renderer/src/encoding/encode.cpp
+                           ${PROJECT_SOURCE_DIR}/renderer/src/encoding/png_writer.cpp
+                           ${PROJECT_SOURCE_DIR}/renderer/src/encoding/pixel_run_deflate.cpp
+                           ${PROJECT_SOURCE_DIR}/renderer/src/encoding/lossy_writer.cpp
                    LIBS halfway::protocol PkgConfig::OpenImageIO PkgConfig::libdeflate ZLIB::ZLIB
                         PkgConfig::libturbojpeg PkgConfig::libwebp)
 foreach(target fuzz_http_headers_replay fuzz_http_headers)
     if(TARGET ${target})
         target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/server/include
-                                                     ${PROJECT_SOURCE_DIR}/renderer/include)
+                                                     ${PROJECT_SOURCE_DIR}/renderer/include
+                                                     ${PROJECT_SOURCE_DIR}/renderer/src)
     endif()
 endforeach()
 

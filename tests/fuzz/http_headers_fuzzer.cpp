@@ -1,6 +1,7 @@
-// libFuzzer target for the header parsers of server/include/halfway/server/http_negotiation.hpp.
-// The input is a header value, then optionally a newline and an entity tag (a header value
-// cannot hold a newline, so the split loses nothing). Properties:
+// libFuzzer target for the header parsers of
+// server/include/halfway/server/http/http_negotiation.hpp. The input is a header value, then
+// optionally a newline and an entity tag (a header value cannot hold a newline, so the split loses
+// nothing). Properties:
 //   - negotiate_format and accepts agree: the negotiated format is accepted, and nothing is
 //     negotiated exactly when no supported format is accepted; an empty Accept is png;
 //   - is_json_media_type ignores letter case, as media types do;
@@ -12,7 +13,7 @@
 
 #include "fuzz_check.hpp"
 
-#include <halfway/server/http_negotiation.hpp>
+#include <halfway/server/http/http_negotiation.hpp>
 
 #include <algorithm>
 #include <array>

@@ -10,8 +10,8 @@
 
 #include "fuzz_check.hpp"
 
-#include <halfway/server/halfway_routes.hpp>
-#include <halfway/server/http_session.hpp>
+#include <halfway/server/endpoints/halfway_routes.hpp>
+#include <halfway/server/http/http_session.hpp>
 
 #include <array>
 #include <chrono>

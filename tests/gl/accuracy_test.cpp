@@ -10,9 +10,9 @@
 #include "scene_test_support.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
-#include <halfway/renderer/scene_renderer.hpp>
-#include <halfway/server/canary.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/server/ops/canary.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "egl_platform.hpp"
+#include "gl/egl_platform.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
-#include "egl_platform.hpp"
+#include "gl/egl_platform.hpp"
 #include "gl_test_support.hpp"
 
-#include <halfway/renderer/gl_context.hpp>
+#include <halfway/renderer/gl/gl_context.hpp>
 
 #include <EGL/egl.h>
 #include <gtest/gtest.h>

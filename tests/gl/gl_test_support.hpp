@@ -6,7 +6,7 @@
 #include "gl/gl_check.hpp"
 #include "gl/gl_handle.hpp"
 
-#include <halfway/renderer/gl_context.hpp>
+#include <halfway/renderer/gl/gl_context.hpp>
 
 #include <gtest/gtest.h>
 

@@ -10,10 +10,10 @@
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
-#include <halfway/renderer/encode.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>

@@ -4,7 +4,7 @@
 // scene_renderer for a whole suite (creating a context per test would dominate the run time).
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/scene_renderer.hpp>
+#include <halfway/renderer/gl/scene_renderer.hpp>
 
 #include <gtest/gtest.h>
 

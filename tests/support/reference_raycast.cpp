@@ -2,7 +2,7 @@
 
 #include "reference_lighting.hpp"
 
-#include <halfway/protocol/teapot_patches.hpp>
+#include <halfway/renderer/geometry/teapot_patches.hpp>
 
 #include <algorithm>
 #include <array>
@@ -232,7 +232,7 @@ void bound(const net& n, sub_patch& piece) {
 const teapot_model& newell_teapot() {
     static const teapot_model model = [] {
         teapot_model m;
-        namespace data = protocol::teapot_data;
+        namespace data = renderer::teapot_data;
         for (std::size_t p = 0; p < data::patch_count; ++p) {
             net n{};
             for (std::size_t k = 0; k < 16; ++k) {

@@ -3,9 +3,9 @@
 // winding, and when a scene needs no depth test. No GL: scene_renderer_test checks the pixels.
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/camera_matrices.hpp>
-#include <halfway/renderer/draw_rules.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
+#include <halfway/renderer/geometry/camera_matrices.hpp>
+#include <halfway/renderer/geometry/draw_rules.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,9 +1,9 @@
-// renderer::encode's JPEG and WebP (renderer/src/lossy_writer.hpp) decoded with OpenImageIO,
-// an independent reader: the bytes are the format, the pixels are close to the source, the
-// quality trades size as it says, and alpha follows docs/protocol.md (JPEG composited onto the
+// renderer::encode's JPEG and WebP (renderer/src/encoding/lossy_writer.hpp) decoded with
+// OpenImageIO, an independent reader: the bytes are the format, the pixels are close to the source,
+// the quality trades size as it says, and alpha follows docs/protocol.md (JPEG composited onto the
 // background, WebP straight alpha wherever PNG has alpha). No GL.
 
-#include <halfway/renderer/encode.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>

@@ -1,12 +1,12 @@
-// The PNG writer (renderer/src/png_writer.hpp) and renderer::encode's PNG: every engine, row
-// filter and preset, over many images, decodes to exactly the source pixels with two decoders
+// The PNG writer (renderer/src/encoding/png_writer.hpp) and renderer::encode's PNG: every engine,
+// row filter and preset, over many images, decodes to exactly the source pixels with two decoders
 // that share no code with the writer: tests/support's (zlib inflate, the chunk CRCs and the row
 // filters undone from the PNG specification) and OpenImageIO's (libpng).
 
+#include "encoding/png_writer.hpp"
 #include "png_reference_decoder.hpp"
-#include "png_writer.hpp"
 
-#include <halfway/renderer/encode.hpp>
+#include <halfway/renderer/encoding/encode.hpp>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>

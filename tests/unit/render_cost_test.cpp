@@ -7,7 +7,7 @@
 
 #include <halfway/protocol/limits.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/render_cost.hpp>
+#include <halfway/renderer/prediction/render_cost.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

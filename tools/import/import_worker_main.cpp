@@ -1,6 +1,6 @@
 // halfway-import-worker: the process halfwayd runs for each model body of POST /v1/meshes
-// (server/src/model_import_process.cpp, docs/import.md "As a mesh upload"). It reads one model
-// file from stdin, imports it with Assimp (model_import.hpp) and writes it to stdout as ONE
+// (server/src/meshes/model_import_process.cpp, docs/import.md "As a mesh upload"). It reads one
+// model file from stdin, imports it with Assimp (model_import.hpp) and writes it to stdout as ONE
 // explicit mesh in the scene's mesh syntax (merge_into_one_mesh). A program of its own rather
 // than a mode of `halfway`: it links Assimp and JSON only (no EGL, no GL driver, no HTTP
 // client), so that its address-space bound can be tight, it starts quickly, and a reader's bug

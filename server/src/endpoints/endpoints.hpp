@@ -3,9 +3,9 @@
 // The handlers behind halfway's routes (halfway_routes.cpp holds the table). Each answers
 // through its exchange, at once or later on the exchange's executor.
 
-#include <halfway/server/app_state.hpp>
-#include <halfway/server/exchange.hpp>
-#include <halfway/server/route_table.hpp>
+#include <halfway/server/app/app_state.hpp>
+#include <halfway/server/http/exchange.hpp>
+#include <halfway/server/http/route_table.hpp>
 
 #include <chrono>
 #include <cstdint>

@@ -3,12 +3,12 @@
 // (model_import_process.hpp), on an importer thread, and what it writes is parsed as a JSON
 // mesh body is and stored the same way (store_mesh). docs/import.md, "As a mesh upload".
 
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/server/http_problem.hpp>
-#include <halfway/server/logger.hpp>
-#include <halfway/server/model_import_process.hpp>
+#include <halfway/server/http/http_problem.hpp>
+#include <halfway/server/meshes/model_import_process.hpp>
+#include <halfway/server/ops/logger.hpp>
 
 #include <chrono>
 #include <exception>

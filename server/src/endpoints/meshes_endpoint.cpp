@@ -1,10 +1,10 @@
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
 
 #include <halfway/protocol/mesh_store.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/server/http_negotiation.hpp>
-#include <halfway/server/model_import_process.hpp>
-#include <halfway/server/responses.hpp>
+#include <halfway/server/http/http_negotiation.hpp>
+#include <halfway/server/http/responses.hpp>
+#include <halfway/server/meshes/model_import_process.hpp>
 
 #include <exception>
 #include <string>

@@ -1,11 +1,12 @@
-#include "../embedded.hpp"
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
+#include "ops/embedded.hpp"
 
 #include <halfway/protocol/parse.hpp>
-#include <halfway/server/error_pages.hpp>
-#include <halfway/server/http_problem.hpp>
-#include <halfway/server/openapi_document.hpp>
-#include <halfway/server/responses.hpp>
+#include <halfway/server/http/http_problem.hpp>
+#include <halfway/server/http/responses.hpp>
+#include <halfway/server/ops/build_info.hpp>
+#include <halfway/server/ops/error_pages.hpp>
+#include <halfway/server/ops/openapi_document.hpp>
 
 namespace halfway::server::endpoints {
 
@@ -48,8 +49,8 @@ void readyz(const state_ptr& state, const exchange_ptr& request) {
 void info(const state_ptr& state, const exchange_ptr& request) {
     const auto backend = state->workers.backend();
     request->respond(json_response(http::status::ok,
-                                   {{"version", app_state::version()},
-                                    {"renderer_version", app_state::renderer_version()},
+                                   {{"version", daemon_version()},
+                                    {"renderer_version", renderer_version()},
                                     {"gl_vendor", backend.gl_vendor},
                                     {"gl_renderer", backend.gl_renderer},
                                     {"gl_version", backend.gl_version},

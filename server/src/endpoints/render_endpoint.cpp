@@ -1,7 +1,7 @@
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
 
-#include <halfway/server/http_negotiation.hpp>
-#include <halfway/server/responses.hpp>
+#include <halfway/server/http/http_negotiation.hpp>
+#include <halfway/server/http/responses.hpp>
 
 namespace halfway::server::endpoints {
 

@@ -1,9 +1,10 @@
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
 
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/server/http_negotiation.hpp>
-#include <halfway/server/responses.hpp>
+#include <halfway/server/http/http_negotiation.hpp>
+#include <halfway/server/http/responses.hpp>
+#include <halfway/server/ops/build_info.hpp>
 
 #include <cmath>
 #include <exception>
@@ -39,9 +40,9 @@ parse_result parse_and_price(app_state& state, const exchange& request,
                 .refusal = problem_response(std::span(&fault, 1), version)};
     }
     render_request accepted;
-    accepted.etag = make_etag(protocol::content_hash(*parsed.value), format,
-                              renderer::effective_quality(format, parsed.value->output),
-                              app_state::renderer_version());
+    accepted.etag =
+        make_etag(protocol::content_hash(*parsed.value), format,
+                  renderer::effective_quality(format, parsed.value->output), renderer_version());
     accepted.scene = std::move(*parsed.value);
     accepted.format = format;
     accepted.deadline = deadline;

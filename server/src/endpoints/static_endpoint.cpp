@@ -1,6 +1,6 @@
-#include "endpoints.hpp"
+#include "endpoints/endpoints.hpp"
 
-#include <halfway/server/static_files.hpp>
+#include <halfway/server/http/static_files.hpp>
 
 namespace halfway::server::endpoints {
 

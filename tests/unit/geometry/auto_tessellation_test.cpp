@@ -5,7 +5,7 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/mesh_size.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/auto_tessellation.hpp>
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
 
 #include <gtest/gtest.h>
 

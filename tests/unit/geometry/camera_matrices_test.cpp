@@ -1,6 +1,6 @@
 // Camera matrices: where things land on screen and in the depth buffer.
 
-#include <halfway/renderer/camera_matrices.hpp>
+#include <halfway/renderer/geometry/camera_matrices.hpp>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>

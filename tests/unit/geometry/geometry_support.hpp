@@ -2,7 +2,7 @@
 
 // Measurements on meshes and vectors shared by the geometry tests.
 
-#include <halfway/renderer/mesh_data.hpp>
+#include <halfway/renderer/geometry/mesh_data.hpp>
 
 #include <glm/glm.hpp>
 

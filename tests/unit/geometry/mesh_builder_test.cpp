@@ -4,8 +4,8 @@
 #include "geometry_support.hpp"
 
 #include <halfway/protocol/mesh_size.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
-#include <halfway/renderer/newell.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
+#include <halfway/renderer/geometry/newell.hpp>
 
 #include <gtest/gtest.h>
 

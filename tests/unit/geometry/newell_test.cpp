@@ -4,7 +4,7 @@
 
 #include "geometry_support.hpp"
 
-#include <halfway/renderer/newell.hpp>
+#include <halfway/renderer/geometry/newell.hpp>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>

@@ -3,7 +3,7 @@
 
 #include "geometry_support.hpp"
 
-#include <halfway/renderer/normal_matrix.hpp>
+#include <halfway/renderer/geometry/normal_matrix.hpp>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>

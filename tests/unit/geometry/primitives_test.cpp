@@ -5,8 +5,8 @@
 #include "geometry_support.hpp"
 
 #include <halfway/protocol/mesh_size.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
-#include <halfway/renderer/primitives.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
+#include <halfway/renderer/geometry/primitives.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,15 +1,15 @@
-// Newell's teapot: the patch data as typed in (protocol/teapot_patches.hpp) checked by what the
-// real teapot is (patches that join without gaps, its symmetries, its known bounding box), the
-// normals at its degenerate corners, and the primitive's mesh (counts, no cracks, outward
+// Newell's teapot: the patch data as typed in (renderer/geometry/teapot_patches.hpp) checked by
+// what the real teapot is (patches that join without gaps, its symmetries, its known bounding box),
+// the normals at its degenerate corners, and the primitive's mesh (counts, no cracks, outward
 // faces, unit normals everywhere).
 
 #include "geometry_support.hpp"
 
 #include <halfway/protocol/mesh_size.hpp>
-#include <halfway/protocol/teapot_patches.hpp>
-#include <halfway/renderer/mesh_builder.hpp>
-#include <halfway/renderer/primitives.hpp>
-#include <halfway/renderer/teapot.hpp>
+#include <halfway/renderer/geometry/mesh_builder.hpp>
+#include <halfway/renderer/geometry/primitives.hpp>
+#include <halfway/renderer/geometry/teapot.hpp>
+#include <halfway/renderer/geometry/teapot_patches.hpp>
 
 #include <gtest/gtest.h>
 
@@ -23,7 +23,7 @@
 namespace halfway::renderer {
 namespace {
 
-namespace data = protocol::teapot_data;
+namespace data = renderer::teapot_data;
 constexpr std::size_t patch_count = data::patch_count;
 
 glm::dvec3 at(std::size_t patch, double u, double v) {

@@ -1,8 +1,8 @@
 // Face triangulation: convex faces must be the protocol's fan, concave ones must cover exactly
 // the face with triangles that face its way, and nothing may hang or crash on bad input.
 
-#include <halfway/renderer/newell.hpp>
-#include <halfway/renderer/triangulate.hpp>
+#include <halfway/renderer/geometry/newell.hpp>
+#include <halfway/renderer/geometry/triangulate.hpp>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <gtest/gtest.h>

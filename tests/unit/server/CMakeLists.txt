@@ -22,16 +22,17 @@ halfway_add_gtest(server_test TIER unit
         static_files_test.cpp
         transport_budget_test.cpp
     LIBS halfway::server)
-# route_table_test reads the embedded OpenAPI document (server/src/embedded.hpp).
+# route_table_test reads the embedded OpenAPI document (server/src/ops/embedded.hpp).
 target_include_directories(server_test PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 
-# The importer subprocess of POST /v1/meshes (server/src/model_import_process.cpp) against the
+# The importer subprocess of POST /v1/meshes (server/src/meshes/model_import_process.cpp) against the
 # real halfway-import-worker and against stand-in scripts that sleep, crash, detach, echo or
 # stop reading. Only that source, so that it builds whatever else of the daemon is changing.
 halfway_add_gtest(model_import_process_test TIER unit
-    SOURCES model_import_process_test.cpp ${PROJECT_SOURCE_DIR}/server/src/model_import_process.cpp
+    SOURCES model_import_process_test.cpp ${PROJECT_SOURCE_DIR}/server/src/meshes/model_import_process.cpp
     LIBS nlohmann_json::nlohmann_json)
-target_include_directories(model_import_process_test PRIVATE ${PROJECT_SOURCE_DIR}/server/include)
+target_include_directories(model_import_process_test PRIVATE ${PROJECT_SOURCE_DIR}/server/include
+                                                              ${PROJECT_SOURCE_DIR}/server/src)
 target_compile_definitions(model_import_process_test
     PRIVATE HALFWAY_IMPORT_WORKER="$<TARGET_FILE:halfway-import-worker>")
 add_dependencies(model_import_process_test halfway-import-worker)

@@ -1,4 +1,4 @@
-#include <halfway/server/canary.hpp>
+#include <halfway/server/ops/canary.hpp>
 
 #include <gtest/gtest.h>
 

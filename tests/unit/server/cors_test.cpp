@@ -1,7 +1,7 @@
 // CORS (--cors-origin): which origins are accepted as flags, which answers get which headers,
 // and the preflight's answer from a route's methods.
 
-#include <halfway/server/cors.hpp>
+#include <halfway/server/http/cors.hpp>
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 // in HTML (escaped) or Markdown by Accept.
 
 #include <halfway/protocol/error_code.hpp>
-#include <halfway/server/error_pages.hpp>
+#include <halfway/server/ops/error_pages.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include <halfway/server/http_negotiation.hpp>
+#include <halfway/server/http/http_negotiation.hpp>
 
 #include <gtest/gtest.h>
 

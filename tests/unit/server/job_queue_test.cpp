@@ -1,4 +1,4 @@
-#include <halfway/server/job_queue.hpp>
+#include <halfway/server/jobs/job_queue.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include <halfway/server/job_store.hpp>
+#include <halfway/server/jobs/job_store.hpp>
 
 #include <gtest/gtest.h>
 

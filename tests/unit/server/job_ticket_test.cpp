@@ -1,4 +1,4 @@
-#include <halfway/server/job_ticket.hpp>
+#include <halfway/server/jobs/job_ticket.hpp>
 
 #include <gtest/gtest.h>
 

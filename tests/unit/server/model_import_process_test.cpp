@@ -1,9 +1,9 @@
-// run_model_import (server/src/model_import_process.cpp) against the real importer,
+// run_model_import (server/src/meshes/model_import_process.cpp) against the real importer,
 // halfway-import-worker, and against stand-ins that misbehave on purpose: one that sleeps, one
 // that never reads its stdin, one that echoes it. Each bound must stop the child and say which
 // bound it was, and this process must survive every one of them.
 
-#include <halfway/server/model_import_process.hpp>
+#include <halfway/server/meshes/model_import_process.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

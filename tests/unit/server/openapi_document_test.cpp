@@ -3,11 +3,11 @@
 // operation has a unique operationId and declared tags, every scene example is a scene the
 // parser accepts, and every problem example is what the error code table says.
 
-#include "embedded.hpp"
+#include "ops/embedded.hpp"
 
 #include <halfway/protocol/error_code.hpp>
 #include <halfway/protocol/parse.hpp>
-#include <halfway/server/openapi_document.hpp>
+#include <halfway/server/ops/openapi_document.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

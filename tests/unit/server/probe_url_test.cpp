@@ -2,7 +2,7 @@
 // ones it refuses before connecting anywhere. The probe itself, against a live daemon, a
 // closed port and a 503, is tested by tests/integration/check_container.py.
 
-#include <halfway/server/probe.hpp>
+#include <halfway/server/daemon/probe.hpp>
 
 #include <gtest/gtest.h>
 

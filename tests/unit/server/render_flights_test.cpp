@@ -1,4 +1,4 @@
-#include <halfway/server/render_flights.hpp>
+#include <halfway/server/jobs/render_flights.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // The daemon's request_handler::screen: which request headers with a body the transport reads
 // the body of (and sends 100 Continue for), and the answer given at once to the others.
 
-#include <halfway/server/halfway_routes.hpp>
+#include <halfway/server/endpoints/halfway_routes.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -1,4 +1,4 @@
-#include <halfway/server/responses.hpp>
+#include <halfway/server/http/responses.hpp>
 
 #include <gtest/gtest.h>
 

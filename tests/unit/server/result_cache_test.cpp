@@ -1,4 +1,4 @@
-#include <halfway/server/result_cache.hpp>
+#include <halfway/server/jobs/result_cache.hpp>
 
 #include <gtest/gtest.h>
 

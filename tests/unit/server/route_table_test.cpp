@@ -1,11 +1,11 @@
 // The route table: pattern matching, dispatch, 405 with Allow, labels, and the table held to
 // the OpenAPI document (the one list of routes, and the document that describes it).
 
-#include "embedded.hpp"
+#include "ops/embedded.hpp"
 
 #include <halfway/protocol/error_code.hpp>
-#include <halfway/server/halfway_routes.hpp>
-#include <halfway/server/route_table.hpp>
+#include <halfway/server/endpoints/halfway_routes.hpp>
+#include <halfway/server/http/route_table.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -1,7 +1,7 @@
 // static_relative_path: which request paths name a file under --static, and which are refused
 // (traversal, control characters, dotfiles and dot-folders).
 
-#include <halfway/server/static_files.hpp>
+#include <halfway/server/http/static_files.hpp>
 
 #include <gtest/gtest.h>
 

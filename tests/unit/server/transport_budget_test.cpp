@@ -1,7 +1,7 @@
 // transport_budget: the connection slots and request-body bytes that every connection of a
 // listener shares, each given back by RAII however its holder ends.
 
-#include <halfway/server/http_session.hpp>
+#include <halfway/server/http/http_session.hpp>
 
 #include <gtest/gtest.h>
 

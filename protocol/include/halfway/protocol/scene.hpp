@@ -176,7 +176,7 @@ constexpr const automatic_tessellation* automatic_of(const Primitive& shape) noe
     return shape.slices.is_automatic() ? shape.slices.automatic() : shape.stacks.automatic();
 }
 
-// Newell's teapot (protocol/teapot_patches.hpp): its 32 bicubic patches, each cut into
+// Newell's teapot (renderer/geometry/teapot_patches.hpp): its 32 bicubic patches, each cut into
 // subdivisions x subdivisions cells (docs/geometry.md has the counts), scaled to `size` high and
 // centred on its bounding box, the lid up (+y) and the spout towards +x.
 struct teapot {

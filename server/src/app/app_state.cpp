@@ -1,0 +1,89 @@
+#include <halfway/server/app/app_state.hpp>
+#include <halfway/server/jobs/local_job_service.hpp>
+#include <halfway/server/jobs/redis_job_service.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+#include <unistd.h>
+
+namespace halfway::server {
+
+namespace {
+
+worker_options worker_options_of(const server_config& config) {
+    worker_options options;
+    options.context.device = config.egl_device;
+    options.canary_interval = config.canary_interval;
+    options.inject_context_loss_every = config.inject_context_loss_every;
+    options.inject_canary_failures = config.inject_canary_failures;
+    options.inject_hang_every = config.inject_hang_every;
+    options.inject_alloc_fault_every = config.inject_alloc_fault_every;
+    options.inject_encode_fault_every = config.inject_encode_fault_every;
+    options.inject_complete_fault_every = config.inject_complete_fault_every;
+    options.inject_complete_delay = std::chrono::milliseconds(config.inject_complete_delay_ms);
+    options.render_timeout = config.render_timeout;
+    options.abort_on_hang = config.abort_on_hang;
+    options.nice_increment = static_cast<int>(config.worker_nice);
+    options.draw_batch_triangles = config.draw_batch_triangles;
+    options.geometry_cache_bytes = config.geometry_cache_bytes;
+    return options;
+}
+
+std::string instance_name(const server_config& config) {
+    if (!config.instance.empty()) {
+        return config.instance;
+    }
+    char host[256] = {};
+    if (::gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') {
+        std::snprintf(host, sizeof host, "halfwayd");
+    }
+    return std::string(host) + "-" + std::to_string(::getpid());
+}
+
+} // namespace
+
+app_state::app_state(server_config configuration)
+    : config(std::move(configuration)), instance(instance_name(config)),
+      results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
+      uploaded_meshes(config.mesh_store_bytes, config.limits),
+      queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
+                              .cost_ms = config.max_queued_cost_ms,
+                              .bytes = config.max_queued_bytes}),
+      workers(queue, config.workers, worker_options_of(config), metrics),
+      importers(std::max(1u, config.import_concurrency)),
+      parsers(std::max(1u, config.parse_threads)) {
+    std::random_device entropy;
+    char prefix[9];
+    std::snprintf(prefix, sizeof prefix, "%08x", static_cast<unsigned>(entropy()));
+    id_prefix_ = prefix;
+    const job_store::budget retention{.retention =
+                                          std::chrono::seconds(config.limits.result_retention_s),
+                                      .bytes = config.limits.result_retention_bytes};
+    if (config.job_store.empty()) {
+        jobs = std::make_unique<local_job_service>(retention, queue, metrics, renders_in_flight,
+                                                   draining);
+    } else {
+        jobs = std::make_unique<redis_job_service>(*this, retention);
+    }
+    uploaded_meshes.share_through(jobs.get());
+}
+
+app_state::~app_state() {
+    // First: the shared store's thread pushes into the queue and posts to the parsers.
+    jobs->stop();
+    // Before the members go: the workers' destructor joins threads that wait in pop() until
+    // the queue is closed (a daemon that fails to bind ends here without any drain).
+    queue.close();
+}
+
+std::string app_state::next_request_id() {
+    return id_prefix_ + "-" + std::to_string(++id_counter_);
+}
+
+bool app_state::ready() const {
+    return !draining.load() && workers.ready_count() == workers.size() && !queue.full() &&
+           !jobs->unavailable_reason();
+}
+
+} // namespace halfway::server

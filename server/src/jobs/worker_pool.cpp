@@ -1,0 +1,621 @@
+#include <halfway/renderer/prediction/auto_tessellation.hpp>
+#include <halfway/server/jobs/worker_pool.hpp>
+#include <halfway/server/ops/canary.hpp>
+#include <halfway/server/ops/exit_status.hpp>
+#include <halfway/server/ops/logger.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <new>
+#include <pthread.h>
+#include <stdexcept>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+namespace halfway::server {
+
+namespace {
+
+using clock = std::chrono::steady_clock;
+
+double milliseconds_since(clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(clock::now() - start).count();
+}
+
+job_outcome deadline_outcome(const render_job& job, double queue_ms, std::string_view what) {
+    job_outcome outcome;
+    outcome.queue_ms = queue_ms;
+    outcome.error = protocol::error_code::deadline_exceeded;
+    const auto budget = std::chrono::duration_cast<std::chrono::milliseconds>(
+        job.ticket->deadline() - job.enqueued);
+    outcome.detail =
+        std::string(what) + " past its deadline of " + std::to_string(budget.count()) + " ms";
+    return outcome;
+}
+
+job_outcome failed_outcome(double queue_ms, std::string detail) {
+    job_outcome outcome;
+    outcome.queue_ms = queue_ms;
+    outcome.error = protocol::error_code::render_failed;
+    outcome.detail = std::move(detail);
+    return outcome;
+}
+
+// What an exception in flight says about itself, for a job's detail.
+std::string current_exception_text() {
+    try {
+        throw;
+    } catch (const std::exception& error) {
+        return error.what();
+    } catch (...) {
+        return "an exception of unknown type";
+    }
+}
+
+// This thread's nice value raised by `increment` over the process's (Linux schedules threads
+// one by one, so setpriority on the thread id affects this thread alone), and the thread named
+// for top, perf and /proc. A refusal is logged and the worker goes on at the old priority.
+void lower_this_threads_priority(unsigned index, int increment) {
+    const std::string name = "halfway-w" + std::to_string(index);
+    (void)pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+    if (increment <= 0) {
+        return;
+    }
+    const auto thread = static_cast<id_t>(syscall(SYS_gettid));
+    errno = 0;
+    const int process_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(getpid()));
+    const int wanted = std::min(process_nice + increment, 19);
+    if ((process_nice == -1 && errno != 0) || setpriority(PRIO_PROCESS, thread, wanted) != 0) {
+        log_event(log_level::warning, "worker_priority",
+                  "halfwayd: worker " + std::to_string(index) +
+                      ": its priority stays the process's: " + std::strerror(errno),
+                  {{"worker", std::int64_t{index}}});
+    }
+}
+
+// Whether this worker's `jobs_run`th job is one that a testing aid picks.
+bool every(std::uint32_t n, std::uint64_t jobs_run) {
+    return n != 0 && jobs_run % n == 0;
+}
+
+} // namespace
+
+// What one worker thread shares with the pool and the watchdog. The thread holds it by
+// shared_ptr, so a thread the watchdog abandoned still has it after the pool put a new one in
+// its place (or was itself destroyed).
+struct worker_pool::worker_slot {
+    // idle -> running when a job is taken; running -> finishing when its render is over (the
+    // worker) or running -> abandoned (the watchdog): a compare-and-swap, so exactly one of
+    // the two decides, and an abandoned thread knows it is.
+    enum class state : std::uint8_t { idle, running, finishing, abandoned };
+    std::atomic<state> phase{state::idle};
+    std::atomic<clock::rep> job_started{0}; // clock::time_point::time_since_epoch of the job
+    // Written by the thread, read by /readyz and /metrics on the I/O thread.
+    std::atomic<bool> ready{false};
+    std::atomic<std::uint64_t> geometry_bytes{0};
+
+    std::mutex job_mutex; // guards job
+    // The running job, for the watchdog to fail if the render hangs.
+    std::shared_ptr<render_job> job;
+
+    // The worker's side of the running -> finishing decision; false: abandoned.
+    bool finish_running() {
+        auto expected = state::running;
+        return phase.compare_exchange_strong(expected, state::finishing);
+    }
+};
+
+worker_pool::worker_pool(job_queue& queue, unsigned count, worker_options options,
+                         metrics_registry& metrics)
+    : queue_(queue), count_(count), options_(std::move(options)), metrics_(metrics),
+      canary_failures_to_inject_(options_.inject_canary_failures) {}
+
+worker_pool::~worker_pool() {
+    join();
+}
+
+unsigned worker_pool::start() {
+    {
+        const std::lock_guard lock(mutex_);
+        slots_.reserve(count_);
+        threads_.reserve(count_);
+        for (unsigned i = 0; i < count_; ++i) {
+            slots_.push_back(std::make_shared<worker_slot>());
+            threads_.emplace_back([this, i, slot = slots_.back()] { run(i, slot, true); });
+            ++live_threads_;
+        }
+    }
+    std::unique_lock lock(mutex_);
+    started_changed_.wait(lock, [this] { return started_ == count_; });
+    watchdog_ = std::thread([this] { watch(); });
+    return count_ - static_cast<unsigned>(start_errors_.size());
+}
+
+void worker_pool::join() {
+    {
+        // The watchdog runs until the workers have ended: a worker that hangs while the pool
+        // drains is still replaced, and its replacement finds the queue closed and ends.
+        std::unique_lock lock(mutex_);
+        threads_changed_.wait(lock, [this] { return live_threads_ == 0; });
+        stopping_ = true;
+    }
+    threads_changed_.notify_all();
+    if (watchdog_.joinable()) {
+        watchdog_.join();
+    }
+    const std::lock_guard lock(mutex_);
+    for (auto& thread : threads_) {
+        if (thread.joinable()) {
+            thread.join();
+        }
+    }
+}
+
+unsigned worker_pool::ready_count() const {
+    const std::lock_guard lock(mutex_);
+    return static_cast<unsigned>(std::count_if(
+        slots_.begin(), slots_.end(), [](const auto& slot) { return slot->ready.load(); }));
+}
+
+std::uint64_t worker_pool::geometry_cache_bytes() const {
+    const std::lock_guard lock(mutex_);
+    std::uint64_t bytes = 0;
+    for (const auto& slot : slots_) {
+        bytes += slot->geometry_bytes.load();
+    }
+    return bytes;
+}
+
+renderer::backend_info worker_pool::backend() const {
+    const std::lock_guard lock(mutex_);
+    return backend_.value_or(renderer::backend_info{});
+}
+
+std::vector<std::string> worker_pool::start_errors() const {
+    const std::lock_guard lock(mutex_);
+    return start_errors_;
+}
+
+std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
+    std::string why;
+    try {
+        auto rendered = scene_renderer.render(canary_scene());
+        why = rendered.picture ? check_canary(*rendered.picture) : "render: " + rendered.error;
+    } catch (...) {
+        why = current_exception_text();
+    }
+    // Only canaries after start-up are failed on purpose, so that a daemon under test still
+    // starts (a worker failing its first canary is a start error).
+    bool after_start = false;
+    {
+        const std::lock_guard lock(mutex_);
+        after_start = started_ == count_;
+    }
+    if (why.empty() && after_start) {
+        auto remaining = canary_failures_to_inject_.load();
+        while (remaining > 0 &&
+               !canary_failures_to_inject_.compare_exchange_weak(remaining, remaining - 1)) {
+        }
+        if (remaining > 0) {
+            why = "failed on purpose (--inject-canary-failures)";
+        }
+    }
+    metrics_.count_canary(why.empty());
+    return why;
+}
+
+void worker_pool::deliver(render_job& job, job_outcome outcome, bool inject_fault) {
+    const double queue_ms = outcome.queue_ms;
+    metrics_.count_finished(outcome.counted());
+    if (options_.inject_complete_delay.count() > 0) {
+        std::this_thread::sleep_for(options_.inject_complete_delay);
+    }
+    try {
+        if (inject_fault) {
+            throw std::runtime_error("the completion failed on purpose "
+                                     "(--inject-complete-fault-every)");
+        }
+        job.complete(std::move(outcome));
+        return;
+    } catch (...) {
+        metrics_.count_worker_fault(metrics_registry::fault_stage::complete);
+        // The ticket is decided, so nobody else will answer: the job still needs one.
+        try {
+            job.complete(
+                failed_outcome(queue_ms, "completing the job: " + current_exception_text()));
+        } catch (...) {
+            log_event(log_level::error, "completion_failed",
+                      "halfwayd: a job's completion failed twice; its client gets no answer "
+                      "before its deadline");
+        }
+    }
+}
+
+void worker_pool::give_up_on(unsigned index, const std::shared_ptr<worker_slot>& slot,
+                             double ran_ms) {
+    const std::string what =
+        "worker " + std::to_string(index) + ": a render has run " +
+        std::to_string(static_cast<long long>(ran_ms)) +
+        " ms, past --render-timeout-ms=" + std::to_string(options_.render_timeout.count());
+    if (options_.abort_on_hang) {
+        log_event(log_level::error, "render_hung",
+                  "halfwayd: " + what + ": exiting (--abort-on-hang)",
+                  {{"worker", std::int64_t{index}}, {"ran_ms", ran_ms}});
+        std::_Exit(exit_render_hung);
+    }
+    log_event(log_level::error, "render_hung",
+              "halfwayd: " + what + ": worker marked not ready and replaced",
+              {{"worker", std::int64_t{index}}, {"ran_ms", ran_ms}});
+    slot->ready.store(false);
+    slot->geometry_bytes.store(0);
+    --busy_;
+    metrics_.count_worker_hung();
+    std::shared_ptr<render_job> job;
+    {
+        const std::lock_guard lock(slot->job_mutex);
+        job = slot->job;
+    }
+    if (job && job->ticket->try_finish(job_phase::failed)) {
+        deliver(*job,
+                failed_outcome(milliseconds_since(job->enqueued) - ran_ms,
+                               "the render ran past the render timeout of " +
+                                   std::to_string(options_.render_timeout.count()) +
+                                   " ms; its worker was replaced"),
+                false);
+    }
+    const std::lock_guard lock(mutex_);
+    threads_[index].detach();
+    auto replacement = std::make_shared<worker_slot>();
+    slots_[index] = replacement;
+    threads_[index] = std::thread([this, index, replacement] { run(index, replacement, false); });
+    // The abandoned thread no longer counts; its replacement does.
+}
+
+void worker_pool::watch() {
+    const auto period = std::clamp(options_.render_timeout / 8, std::chrono::milliseconds(1),
+                                   std::chrono::milliseconds(100));
+    std::unique_lock lock(mutex_);
+    while (!threads_changed_.wait_for(lock, period, [this] { return stopping_; })) {
+        const auto now = clock::now();
+        for (unsigned i = 0; i < slots_.size(); ++i) {
+            const auto slot = slots_[i];
+            if (slot->phase.load() != worker_slot::state::running) {
+                continue;
+            }
+            const clock::time_point started{clock::duration{slot->job_started.load()}};
+            const auto ran = now - started;
+            if (ran <= options_.render_timeout) {
+                continue;
+            }
+            auto expected = worker_slot::state::running;
+            if (!slot->phase.compare_exchange_strong(expected, worker_slot::state::abandoned)) {
+                continue; // it finished just now
+            }
+            lock.unlock();
+            give_up_on(i, slot, std::chrono::duration<double, std::milli>(ran).count());
+            lock.lock();
+        }
+    }
+}
+
+// The body of one worker thread. The renderer lives in this frame: created, used and destroyed
+// on this thread only. Once the watchdog has abandoned this thread (slot->phase), it touches
+// nothing outside this frame and `slot`: the pool may be gone.
+void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool initial) {
+    std::optional<renderer::scene_renderer> scene_renderer;
+    // Destroys the renderer this thread has (and its context) and makes a new one, proven by
+    // the canary; returns why not, and leaves no renderer then.
+    const auto make_renderer = [&]() -> std::string {
+        slot->ready.store(false);
+        scene_renderer.reset();
+        try {
+            scene_renderer.emplace(renderer::gl_context::create(options_.context),
+                                   options_.geometry_cache_bytes);
+        } catch (...) {
+            scene_renderer.reset();
+            return current_exception_text();
+        }
+        {
+            const std::lock_guard lock(mutex_);
+            if (!backend_) {
+                backend_ = scene_renderer->info();
+            }
+        }
+        if (auto why = run_canary(*scene_renderer); !why.empty()) {
+            scene_renderer.reset();
+            return "canary: " + why;
+        }
+        slot->ready.store(true);
+        return {};
+    };
+    const auto replace_renderer = [&]() -> std::string {
+        metrics_.count_worker_restart();
+        return make_renderer();
+    };
+
+    {
+        const std::string error = make_renderer();
+        if (initial) {
+            {
+                const std::lock_guard lock(mutex_);
+                if (!error.empty()) {
+                    start_errors_.push_back("worker " + std::to_string(index) + ": " + error);
+                }
+                ++started_;
+            }
+            started_changed_.notify_all();
+        } else if (!error.empty()) {
+            log_event(log_level::error, "no_context",
+                      "halfwayd: worker " + std::to_string(index) +
+                          ": its replacement has no context yet: " + error,
+                      {{"worker", std::int64_t{index}}, {"error", error}});
+        }
+    }
+
+    lower_this_threads_priority(index, options_.nice_increment);
+    auto next_canary = clock::now() + options_.canary_interval;
+    std::uint64_t jobs_run = 0;
+    while (true) {
+        if (clock::now() >= next_canary) {
+            // Also while jobs wait: a worker that is never idle must still prove itself. The
+            // canary costs about a millisecond on llvmpipe.
+            if (!scene_renderer || !run_canary(*scene_renderer).empty()) {
+                (void)replace_renderer();
+            }
+            next_canary = clock::now() + options_.canary_interval;
+        }
+        auto next = queue_.pop(next_canary);
+        if (next.closed) {
+            break;
+        }
+        if (!next.job) {
+            continue;
+        }
+        std::shared_ptr<render_job> job;
+        bool busy = false;
+        try {
+            // Shared with the slot, so that the watchdog can fail it if the render hangs.
+            job = std::make_shared<render_job>(std::move(*next.job));
+            const double queue_ms = milliseconds_since(job->enqueued);
+            if (clock::now() >= job->ticket->deadline()) {
+                if (job->ticket->try_finish(job_phase::deadline_exceeded)) {
+                    metrics_.observe_queue_wait(queue_ms);
+                    deliver(*job, deadline_outcome(*job, queue_ms, "the job waited in the queue"),
+                            false);
+                }
+                continue;
+            }
+            if (!job->ticket->try_start()) {
+                continue; // ended while it waited: whoever ended it has answered
+            }
+            metrics_.observe_queue_wait(queue_ms);
+            ++jobs_run;
+            ++busy_;
+            busy = true;
+            {
+                const std::lock_guard lock(slot->job_mutex);
+                slot->job = job;
+            }
+            slot->job_started.store(clock::now().time_since_epoch().count());
+            slot->phase.store(worker_slot::state::running);
+
+            // The watched part: from here to finish_running() the watchdog may give up on this
+            // thread. Nothing in it may throw past it or touch the pool.
+            job_outcome outcome;
+            outcome.queue_ms = queue_ms;
+            std::optional<renderer::image> picture;
+            bool stopped = false;
+            bool render_fault = false;
+            if (every(options_.inject_hang_every, jobs_run)) {
+                // A render that never comes back and hears nothing: only the watchdog ends it.
+                while (true) {
+                    std::this_thread::sleep_for(std::chrono::seconds(1));
+                }
+            }
+            try {
+                if (!scene_renderer || !scene_renderer->usable()) {
+                    (void)replace_renderer();
+                }
+                if (!scene_renderer) {
+                    outcome.error = protocol::error_code::render_failed;
+                    outcome.detail = "no working OpenGL context on this worker";
+                } else {
+                    // The renderer looks up one program per render that has objects, compiling it
+                    // on a miss, so a grown cache means a miss (for /metrics; the cache is this
+                    // thread's own, so no other thread can change the count meanwhile).
+                    // "auto" slices and stacks become the values the predictor chose, reported
+                    // with the answer (the Halfway-Tessellation header, the job's status).
+                    // Both from one measurement of each object's error model, before the draw
+                    // that needs the choice. Without "auto" the prediction (Halfway-Error)
+                    // runs while the frame rasterises instead.
+                    bool predicted = false;
+                    const auto predict_while_drawing = [&] {
+                        outcome.shading_error =
+                            renderer::describe(renderer::predict_shading_error(job->scene));
+                        predicted = true;
+                    };
+                    if (renderer::has_auto_tessellation(job->scene)) {
+                        const auto resolved =
+                            renderer::resolve_auto_tessellation_and_predict(job->scene);
+                        outcome.tessellation = renderer::describe(resolved.choices);
+                        outcome.shading_error = renderer::describe(resolved.predicted);
+                        predicted = true;
+                    }
+                    const std::size_t programs_before = scene_renderer->cached_program_count();
+                    // Stop as soon as the job is no longer this worker's to answer: someone else
+                    // ended its ticket (its client went away, a deadline timer, a DELETE) or its
+                    // deadline passed.
+                    const job_ticket& ticket = *job->ticket;
+                    const auto deadline = ticket.deadline();
+                    renderer::render_options render_options{
+                        .float_samples = renderer::wants_float_samples(job->format),
+                        .should_stop =
+                            [&ticket, deadline] {
+                                return ticket.phase() != job_phase::running ||
+                                       clock::now() >= deadline;
+                            },
+                        .draw_batch_triangles = options_.draw_batch_triangles,
+                    };
+                    if (!predicted) {
+                        render_options.while_drawing = predict_while_drawing;
+                    }
+                    auto rendered = scene_renderer->render(job->scene, render_options);
+                    if (!predicted && !rendered.stopped) {
+                        predict_while_drawing(); // the render failed before its draws
+                    }
+                    if (every(options_.inject_alloc_fault_every, jobs_run)) {
+                        throw std::bad_alloc();
+                    }
+                    outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
+                    outcome.geometry_cache_hits = rendered.geometry_hits;
+                    outcome.geometry_cache_misses = rendered.geometry_misses;
+                    const bool compiled = scene_renderer->cached_program_count() > programs_before;
+                    if (!job->scene.objects.empty() && (compiled || rendered.picture)) {
+                        outcome.program_cache_hit = !compiled;
+                    }
+                    if (rendered.picture) {
+                        picture = std::move(rendered.picture);
+                    } else if (rendered.stopped) {
+                        stopped = true;
+                    } else {
+                        outcome.error = protocol::error_code::render_failed;
+                        outcome.detail = rendered.error;
+                    }
+                }
+            } catch (...) {
+                // render() reports failures as values; this is bad_alloc and the like. The
+                // renderer's state is unknown, so it is replaced (below, outside the watch).
+                render_fault = true;
+                stopped = false;
+                picture.reset();
+                scene_renderer.reset();
+                try {
+                    outcome = failed_outcome(queue_ms, "rendering: " + current_exception_text());
+                } catch (...) {
+                    outcome.error = protocol::error_code::render_failed;
+                }
+            }
+            if (!slot->finish_running()) {
+                // The watchdog gave up on this render and answered its job; a new thread has this
+                // worker's place. End without touching the pool, which may be gone.
+                return;
+            }
+            {
+                const std::lock_guard lock(slot->job_mutex);
+                slot->job.reset();
+            }
+
+            try {
+                if (every(options_.inject_context_loss_every, jobs_run)) {
+                    picture.reset();
+                    outcome.error = protocol::error_code::render_failed;
+                    outcome.detail = "the OpenGL context was lost (--inject-context-loss-every)";
+                    scene_renderer.reset();
+                }
+                if (stopped) {
+                    metrics_.count_render_stopped();
+                }
+                // Replace a renderer that the job left unusable now, not when the next job comes,
+                // so /readyz tells the truth meanwhile.
+                if (!scene_renderer || !scene_renderer->usable()) {
+                    (void)replace_renderer();
+                }
+                if (picture) {
+                    // CPU only: the pixels are in host memory, the context is not involved.
+                    try {
+                        const auto encode_start = clock::now();
+                        if (every(options_.inject_encode_fault_every, jobs_run)) {
+                            throw std::runtime_error("the encoder failed on purpose "
+                                                     "(--inject-encode-fault-every)");
+                        }
+                        auto encoded = renderer::encode(*picture, job->format, job->scene.output,
+                                                        job->scene.image.background);
+                        outcome.encode_ms = milliseconds_since(encode_start);
+                        if (encoded.error.empty()) {
+                            outcome.bytes = std::move(encoded.bytes);
+                        } else {
+                            outcome.error = protocol::error_code::render_failed;
+                            outcome.detail = encoded.error;
+                        }
+                    } catch (...) {
+                        metrics_.count_worker_fault(metrics_registry::fault_stage::encode);
+                        outcome = failed_outcome(queue_ms, "encoding: " + current_exception_text());
+                    }
+                }
+            } catch (...) {
+                // Replacing the renderer threw (it catches its own errors, so this is bad_alloc
+                // and the like): fail the job rather than the thread.
+                outcome = failed_outcome(queue_ms, "after rendering: " + current_exception_text());
+                scene_renderer.reset();
+            }
+            if (render_fault) {
+                metrics_.count_worker_fault(metrics_registry::fault_stage::render);
+            }
+            slot->geometry_bytes.store(scene_renderer ? scene_renderer->geometry_cache_bytes() : 0);
+            slot->phase.store(worker_slot::state::idle);
+            --busy_;
+            busy = false;
+            const bool late = clock::now() > job->ticket->deadline();
+            if (stopped) {
+                // Stopped at its deadline with the ticket still ours: this worker answers 504.
+                // Stopped because someone else ended the ticket: try_finish fails, nothing to do.
+                if (job->ticket->try_finish(job_phase::deadline_exceeded)) {
+                    deliver(*job, deadline_outcome(*job, queue_ms, "the render was stopped"),
+                            false);
+                }
+                continue;
+            }
+            if (late) {
+                outcome = deadline_outcome(*job, queue_ms, "the render ended");
+            }
+            const job_phase final_phase = !outcome.error ? job_phase::done
+                                          : late         ? job_phase::deadline_exceeded
+                                                         : job_phase::failed;
+            if (job->ticket->try_finish(final_phase)) {
+                deliver(*job, std::move(outcome),
+                        every(options_.inject_complete_fault_every, jobs_run));
+            }
+            // else: cancelled or timed out meanwhile; the result is discarded.
+        } catch (...) {
+            // Only outside the watched part, which catches everything itself: an allocation
+            // failed while an answer was being made. The job fails, the thread goes on.
+            if (slot->phase.load() == worker_slot::state::finishing) {
+                slot->phase.store(worker_slot::state::idle);
+            }
+            if (busy) {
+                --busy_;
+            }
+            try {
+                {
+                    const std::lock_guard lock(slot->job_mutex);
+                    slot->job.reset();
+                }
+                if (job && job->ticket->try_finish(job_phase::failed)) {
+                    deliver(*job,
+                            failed_outcome(0, "handling the job: " + current_exception_text()),
+                            false);
+                }
+            } catch (...) {
+                log_event(log_level::error, "job_failed_twice",
+                          "halfwayd: worker " + std::to_string(index) + ": a job failed twice over",
+                          {{"worker", std::int64_t{index}}});
+            }
+        }
+    }
+    scene_renderer.reset();
+    slot->geometry_bytes.store(0);
+    slot->ready.store(false);
+    {
+        const std::lock_guard lock(mutex_);
+        --live_threads_;
+    }
+    threads_changed_.notify_all();
+}
+
+} // namespace halfway::server
