@@ -36,15 +36,13 @@ constexpr std::array format_order{image_format::png, image_format::exr, image_fo
 // --lossy; docs/performance.md, "JPEG and WebP").
 constexpr std::uint32_t default_jpeg_quality = 90;
 constexpr std::uint32_t default_webp_quality = 80;
-// - JPEG: libjpeg-turbo directly (OpenImageIO's writer is the same library, 1.05 to 1.4 times
-//   the time). Chroma at every pixel from quality 90 up (as libvips does), halved below: on the
-//   saturated edges of a lit sphere 4:2:0 leaves errors up to 97..137 of 255 at quality 90,
-//   4:4:4 45..49, and halves the mean error, for 1.6 times the bytes (S1: 21 KB, 0.46 of PNG
-//   fast) and 1.6 times the time (S1 0.75 ms, S4 12 ms).
-// - WebP: libwebp's method 0: OpenImageIO's writer asks for method 6, 15 ms on S1 and 204 ms on
-//   S4; method 0 takes 2.8 and 36 ms for files 1.3 times the size, method 2 4.7 and 63 ms.
-//   Quality 80: 75 saves 6% of the bytes for 5% more error, 90 costs 1.6 times the bytes and
-//   the time.
+// - JPEG: libjpeg-turbo directly (OpenImageIO's writer is the same library with more work
+//   around it). Chroma at every pixel from quality 90 up (as libvips does), halved below: on the
+//   saturated edges of a lit sphere 4:2:0 leaves errors several times those of 4:4:4, which
+//   is worth its extra bytes and time at the default quality.
+// - WebP: libwebp's method 0, which is many times faster than the method 6 OpenImageIO's
+//   writer asks for, for somewhat larger files; quality 80 is where fewer bytes start to cost
+//   visibly more error.
 constexpr std::uint32_t full_chroma_from_quality = 90;
 constexpr int webp_method = 0;
 
@@ -60,13 +58,11 @@ const format_entry& entry(image_format format) {
 // The PNG writer's engine, level and row filter for each preset, chosen by measurement
 // (bench/png_encoders.cpp; docs/performance.md, "PNG encoder"):
 // - fast (the default): the project's own encoder for rendered frames (pixel_run_deflate.hpp)
-//   after the "up" filter: S1 encodes 2.9 times as fast as with the encoder before it
-//   (OpenImageIO + libpng + zlib level 1, "up"; 4.5 times fewer instructions), S2 3.2, S4 4.2
-//   times, for files 1.14, 0.94 and 1.26 times the size; libdeflate level 1 is only 1.2 to 1.3
-//   times as fast on S1 and S2 (and slower on S4) for files 0.7 to 0.78 the size.
-// - balanced: libdeflate level 6 after "sub": the size of zlib level 6 in half its time.
-// - small: zlib level 9 after "sub", as before (libdeflate 9 is faster but up to 5% larger on
-//   S1, libdeflate 12 smaller but 4 times slower).
+//   after the "up" filter: several times as fast as libpng with zlib level 1 for files of
+//   about the same size, and faster than libdeflate's fastest level.
+// - balanced: libdeflate level 6 after "sub": the size of zlib level 6 in less time.
+// - small: zlib level 9 after "sub" (libdeflate 9 is faster but larger, libdeflate 12 smaller
+//   but much slower).
 png::options png_options_for(protocol::compression_preset preset) {
     switch (preset) {
     case protocol::compression_preset::fast:

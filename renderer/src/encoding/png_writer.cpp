@@ -385,8 +385,8 @@ result encode(const std::uint8_t* samples, std::uint32_t width, std::uint32_t he
     header[9] = colour_types[channels];
     // compression 0 (deflate), filter method 0 (adaptive, five types), interlace 0 (none)
     put_chunk(out.bytes, "IHDR", header.data(), header.size());
-    // An image offset of (0, 0) pixels: what OpenImageIO's writer, the encoder before this one,
-    // always wrote; kept so that the files carry the same metadata as before.
+    // An image offset of (0, 0) pixels, as OpenImageIO's PNG writer writes it, so that a PNG of
+    // this writer and one of OpenImageIO carry the same metadata.
     const std::array<unsigned char, 9> offset{};
     put_chunk(out.bytes, "oFFs", offset.data(), offset.size());
     for (std::size_t at = 0; at < stream.size; at += max_idat_bytes) {

@@ -666,8 +666,8 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     const bool float_buffer = options.float_samples || !opaque || supersample > 1;
     // Opaque 8-bit images are drawn into RGBA8, whose alpha they do not use: llvmpipe stores
     // GL_RGB8 with four bytes a pixel anyway (the same instructions draw both), and RGBA8 reads
-    // back as a plain copy where RGB8 goes through a per-pixel format conversion (2.1 M
-    // instructions of S1's frame against 0.6 M for the copy and rgb_rows_top_down).
+    // back as a plain copy where RGB8 goes through a per-pixel format conversion, several times
+    // the work of the copy and rgb_rows_top_down together.
     // Translucent ones are composited in premultiplied float so that dividing by alpha at
     // read-back loses nothing (and averaged columns are rounded once, at the end).
     const double aspect = double(scene.image.width) / double(scene.image.height);

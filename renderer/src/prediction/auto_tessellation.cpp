@@ -576,8 +576,8 @@ double sagitta_spacing_of(double radius_px) {
 
 // Under Gouraud, a sphere or torus drawn with no more cells than the finer reference grid is
 // measured on the grid it is drawn with, as the reference grids are, rather than extrapolated
-// to from them: one grid sampled instead of two (S1's 64 x 32 is a fifth of the points of the
-// pair), and the measurement of the very cells drawn rather than a fit through two others.
+// to from them: one grid sampled instead of two (the default 64 x 32 is a fifth of the points of
+// the pair), and the measurement of the very cells drawn rather than a fit through two others.
 bool measured_as_drawn(const protocol::scene& scene, const protocol::object& object,
                        std::uint32_t slices, std::uint32_t stacks) {
     return scene.shading == protocol::shading_mode::vertex &&

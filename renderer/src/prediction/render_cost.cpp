@@ -141,14 +141,12 @@ sample_split split_samples(std::uint32_t samples, std::uint32_t msaa_samples) {
 
 } // namespace
 
-// Fitted by `build/bench/bench_cost_fit 3` (bench/cost_fit.cpp: 81 scenes, the least CPU time
-// of 3 runs each) on Mesa llvmpipe 22.3.6 (LLVM 15.0.6), LP_NUM_THREADS=2, this project's
-// shared 2-core machine under a load average of about 14; docs/performance.md ("Render cost
-// model") has the run's table and error. The zeros are terms the non-negative fit found no
-// cost in beyond what the others already carry. JPEG and WebP came later and are not in that
-// fit: their coefficients are the CPU time per million pixels of bench_png_encoders --lossy at
-// the defaults (JPEG 90 4:4:4: 2.9 ms on S1 and S4; WebP 80 method 0: 8.6 to 10.6 ms), until a
-// refit (cost_fit.cpp lists both formats).
+// Fitted by `build/bench/bench_cost_fit 3` (bench/cost_fit.cpp: the least CPU time of 3 runs of
+// each of its scenes); docs/performance.md ("Render cost model") has the run, the machine and
+// driver it ran on, its table and its error. The zeros are terms the non-negative fit found no
+// cost in beyond what the others already carry. JPEG and WebP are not in that fit: their
+// coefficients are the CPU time per million pixels of bench_png_encoders --lossy at the
+// defaults, until a refit (cost_fit.cpp lists both formats).
 render_cost_model::render_cost_model()
     : fixed_ms(0), per_object_ms(0.0015), per_megapixel_ms(0), per_mega_msaa_pixel_ms(56.33),
       per_framebuffer_megabyte_ms(3.134), per_mega_float_pixel_ms(23.38), per_mega_fragment_ms(0),

@@ -40,11 +40,10 @@ struct render_options {
     // empty or this is 0, are drawn in one call.
     std::uint32_t draw_batch_triangles = default_draw_batch_triangles;
     // Cull the back faces of closed opaque primitives, and for a lone convex one skip the depth
-    // buffer (renderer/draw_rules.hpp): S1's frame takes 2.4x fewer instructions, but a few
-    // silhouette samples change, those where the depth-tested image shows a back face through
-    // its own front face by rounding (6 of the 84 corpus scenes, 2 to 18 bytes each;
-    // docs/performance.md). Off, the pixels are exactly the depth-tested ones of the baseline
-    // (tests/pixel_identity).
+    // buffer (renderer/geometry/draw_rules.hpp): far less work a frame, but a few silhouette
+    // samples change, those where the depth-tested image shows a back face through its own
+    // front face by rounding (docs/performance.md has both). Off, the pixels are exactly the
+    // depth-tested ones that tests/pixel_identity holds.
     bool cull_back_faces = false;
     // Every object drawn with the depth test on and no face culled, whatever the scene: the
     // reference that the work renderer/draw_rules.hpp leaves out is checked against; the
@@ -56,8 +55,8 @@ struct render_options {
     // called when the render fails or stops before its draws are queued.
     std::function<void()> while_drawing{};
 
-    // Of the standard benchmark scenes (bench/standard_scenes.hpp) S3 is drawn in 13 batches
-    // and S4 in 4; docs/daemon.md has the measured stop latency and cost.
+    // Large enough that a typical object is one call, small enough that a stop waits for at
+    // most one batch; docs/daemon.md has the measured stop latency and cost.
     static constexpr std::uint32_t default_draw_batch_triangles = 16384;
 };
 

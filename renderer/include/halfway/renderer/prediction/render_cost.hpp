@@ -36,7 +36,7 @@ struct render_cost_features {
     double mega_fragments = 0;        // fragment shading: framebuffer pixels, full coverage
     double mega_fragment_lights = 0;  // fragment shading: framebuffer pixels x lights
     // The same again with MSAA on: llvmpipe then shades each covered sample rather than each
-    // pixel, off its fast path (4x to 5x the single-sample cost at 2 and 4 samples).
+    // pixel, off its fast path (several times the single-sample cost).
     double mega_msaa_fragments = 0;
     double mega_msaa_fragment_lights = 0;
     // Per-fragment shading, triangles x lights: llvmpipe shades 4 x 4 blocks, so a triangle of
@@ -103,8 +103,8 @@ struct render_cost_term {
 
 std::span<const render_cost_term> render_cost_terms();
 
-// The default refusal threshold for halfwayd's --max-render-cost: about 2 s of one worker
-// (issue 11), in the model's unit.
+// The default refusal threshold for halfwayd's --max-render-cost: about 2 s of one worker, in
+// the model's unit.
 inline constexpr double default_max_render_cost_ms = 2000;
 
 // O(objects + lights); allocates nothing; never builds geometry. The scene must be one

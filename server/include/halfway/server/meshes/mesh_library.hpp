@@ -1,6 +1,6 @@
 #pragma once
 
-// The meshes POST /v1/meshes uploads and scenes name by reference (issue 15): this replica's
+// The meshes POST /v1/meshes uploads and scenes name by reference: this replica's
 // byte-bounded store (protocol/mesh_store.hpp, --mesh-store-bytes), and the resolver the
 // scene parser asks for {"mesh": {"ref": "sha256:..."}}. With a shared job store (Redis,
 // docs/scaling.md) an upload is also written there, and a lookup this replica's store misses

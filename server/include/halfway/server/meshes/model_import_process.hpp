@@ -1,7 +1,7 @@
 #pragma once
 
 // Model bodies of POST /v1/meshes are read by Assimp in a process of their own, never in
-// halfwayd (issue 15; docs/import.md "As a mesh upload", docs/reliability.md): a malformed or
+// halfwayd (docs/import.md "As a mesh upload", docs/reliability.md): a malformed or
 // malicious file can at most crash, exhaust or hang that process. The daemon is multi-threaded
 // with GL contexts, so nothing of it is forked to run a reader; the importer is a separate
 // program (halfway-import-worker) started with fork + exec, its address space and CPU time
