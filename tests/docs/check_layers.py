@@ -6,11 +6,18 @@ same folder under include/halfway/NAME/ ("." for the files directly there). The 
 - every folder there is a room of the table, and every room of the table is a folder;
 - no include runs up: a file includes only its own room and the rooms below it;
 - no circle: a source and its header are one unit, and no unit reaches itself through includes.
+And README.md's layout table names every top-level folder of the repository, and only folders
+that exist.
 Exit status 0 when all hold; each fault is printed with its file and line.
+
+Usage: check_layers.py [REPOSITORY_ROOT]   (default: two folders above this script)
+       check_layers.py --self-test         (each check shown to fail on a tree made to fail it)
 """
 import os
 import re
+import subprocess
 import sys
+import tempfile
 
 COMPONENTS = ("server", "renderer")
 INCLUDE = re.compile(r'^\s*#\s*include\s+([<"])([^>"]+)[>"]', re.M)
@@ -82,7 +89,34 @@ def check(root):
                     if unit(target_path) != unit(path):
                         edges.setdefault(unit(path), set()).add(unit(target_path))
         faults += [f"{component}: include circle {' -> '.join(circle)}" for circle in circles(edges)]
+    return faults + layout_faults(root)
+
+
+def layout_faults(root):
+    """README.md's layout table against the repository's top-level folders."""
+    faults, listed = [], set()
+    text = open(os.path.join(root, "README.md"), encoding="utf-8").read()
+    section = re.search(r"^## Layout\n(.*?)(?=^## )", text, re.M | re.S)
+    if not section:
+        return ["README.md: no Layout section"]
+    for match in re.finditer(r"^\|\s*`([^`]+)/`\s*\|", section.group(1), re.M):
+        folder = match.group(1)
+        listed.add(folder.split("/")[0])
+        if not os.path.isdir(os.path.join(root, folder)):
+            faults.append(f"README.md: the layout table names {folder}/, which does not exist")
+    for folder in sorted(top_level_folders(root) - listed):
+        faults.append(f"README.md: the layout table does not name the folder {folder}/")
     return faults
+
+
+def top_level_folders(root):
+    try:
+        listing = subprocess.run(["git", "-C", root, "ls-files"], check=True,
+                                 capture_output=True, text=True).stdout.split("\n")
+        tops = {name.split("/")[0] for name in listing if "/" in name}
+    except (OSError, subprocess.CalledProcessError):
+        tops = {name for name in os.listdir(root) if os.path.isdir(os.path.join(root, name))}
+    return {name for name in tops if not name.startswith(".")}
 
 
 def circles(edges):
@@ -105,7 +139,65 @@ def circles(edges):
     return found
 
 
+def write(root, path, text):
+    os.makedirs(os.path.dirname(os.path.join(root, path)), exist_ok=True)
+    with open(os.path.join(root, path), "w", encoding="utf-8") as out:
+        out.write(text)
+
+
+def self_test():
+    """A small tree that holds, then one fault at a time: each must be reported."""
+    table = "| room | what |\n|---|---|\n| `top/` | t |\n| `low/` | l |\n| `.` | shared |\n"
+    good = {
+        "README.md": "## Layout\n\n| folder | what |\n|---|---|\n| `server/` | s |\n"
+                     "| `renderer/` | r |\n\n## Next\n",
+        "server/README.md": table,
+        "renderer/README.md": table,
+        "server/src/top/a.cpp": '#include <halfway/server/top/a.hpp>\n#include "low/b.hpp"\n',
+        "server/include/halfway/server/top/a.hpp": "#include <halfway/server/low/b.hpp>\n",
+        "server/include/halfway/server/low/b.hpp": "#include <halfway/server/c.hpp>\n",
+        "server/include/halfway/server/c.hpp": "",
+        "renderer/src/low/d.cpp": '#include "low/e.hpp"\n',
+        "renderer/src/low/e.hpp": "#include <halfway/renderer/y.hpp>\n",
+        "renderer/src/top/x.cpp": '#include "low/e.hpp"\n',
+        "renderer/include/halfway/renderer/y.hpp": "",
+    }
+    cases = {
+        "nothing": ({}, None),
+        "an include up": ({"server/src/low/f.cpp": "#include <halfway/server/top/a.hpp>\n"},
+                          "a room above"),
+        "a private include up": ({"renderer/src/low/g.cpp": '#include "top/h.hpp"\n',
+                                  "renderer/src/top/h.hpp": ""}, "a room above"),
+        "a circle in a room": ({"renderer/src/low/e.hpp": '#include "low/i.hpp"\n',
+                                "renderer/src/low/i.hpp": '#include "low/e.hpp"\n'},
+                               "include circle"),
+        "an include up from the shared room": (
+            {"renderer/include/halfway/renderer/y.hpp": "#include <halfway/renderer/low/e.hpp>\n"},
+            "a room above"),
+        "a folder not in the table": ({"server/src/attic/j.cpp": ""}, "not in the table"),
+        "a room without a folder": ({"renderer/README.md": table + "| `gone/` | g |\n"},
+                                    "has no folder"),
+        "a folder not in the layout": ({"extra/k.txt": ""}, "does not name the folder extra/"),
+        "a layout row without a folder": (
+            {"README.md": good["README.md"].replace("## Next", "| `ghost/` | g |\n\n## Next")},
+            "names ghost/"),
+    }
+    failed = 0
+    for name, (changes, expected) in cases.items():
+        with tempfile.TemporaryDirectory() as root:
+            for path, text in {**good, **changes}.items():
+                write(root, path, text)
+            faults = check(root)
+        ok = not faults if expected is None else any(expected in fault for fault in faults)
+        print(f"{'ok' if ok else 'FAIL'}: {name}: {faults or 'no faults'}")
+        failed += not ok
+    print(f"self-test: {len(cases) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
 def main():
+    if sys.argv[1:] == ["--self-test"]:
+        return self_test()
     root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "..")
     faults = check(os.path.abspath(root))
     for fault in faults:
