@@ -323,10 +323,7 @@ void metrics_registry::write_histogram(std::string& out, std::string_view name,
     write_histogram_samples(out, name, "", values);
 }
 
-std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
-    std::string out;
-    const std::lock_guard lock(mutex_);
-
+void metrics_registry::write_request_counts(std::string& out) const {
     write_header(out, "halfway_http_requests_total", "counter",
                  "HTTP requests answered, by route template (other: no route) and status code.");
     for (const auto& [key, count] : requests_) {
@@ -335,7 +332,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                          std::to_string(key.second) + "\"",
                      std::to_string(count));
     }
+}
 
+void metrics_registry::write_job_counts(std::string& out) const {
     write_header(out, "halfway_jobs_total", "counter",
                  "Render jobs by final status (rejected: refused by a full or closed queue).");
     write_sample(out, "halfway_jobs_total", "status=\"done\"", std::to_string(jobs_done_));
@@ -356,6 +355,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  std::to_string(jobs_cancelled_deleted_));
     write_sample(out, "halfway_jobs_cancelled_total", "reason=\"shutdown\"",
                  std::to_string(jobs_cancelled_shutdown_));
+}
+
+void metrics_registry::write_worker_counts(std::string& out) const {
     write_header(out, "halfway_worker_restarts_total", "counter",
                  "Render workers whose GL context was destroyed and created anew (context "
                  "lost, failed canary).");
@@ -382,7 +384,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  std::to_string(canaries_passed_));
     write_sample(out, "halfway_canary_renders_total", "result=\"fail\"",
                  std::to_string(canaries_failed_));
+}
 
+void metrics_registry::write_durations(std::string& out) const {
     write_histogram(out, "halfway_queue_wait_seconds",
                     "Time a job waited in the queue before a worker took it.", queue_wait_);
     write_histogram(out, "halfway_render_seconds", "Render and read-back time of done jobs.",
@@ -395,7 +399,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
         write_histogram_samples(out, "halfway_http_request_duration_seconds",
                                 "route=\"" + escape_label(route) + "\"", values);
     }
+}
 
+void metrics_registry::write_identity(std::string& out, const metrics_gauges& gauges) const {
     write_header(out, "halfway_build_info", "gauge",
                  "The daemon's build: its version, the renderer version in every ETag and the "
                  "compiler; always 1.");
@@ -411,6 +417,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  "instance=\"" + escape_label(gauges.instance) + "\",job_store=\"" +
                      escape_label(gauges.job_store) + "\"",
                  "1");
+}
+
+void metrics_registry::write_shared_store(std::string& out, const metrics_gauges& gauges) const {
     write_header(out, "halfway_jobs_claimed_total", "counter",
                  "Jobs this replica claimed from another replica that held them past "
                  "--claim-after-ms without renewing its claim (it died or stalled).");
@@ -452,7 +461,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
         write_sample(out, "halfway_job_stream_length", "",
                      std::to_string(*gauges.job_stream_length));
     }
+}
 
+void metrics_registry::write_load_gauges(std::string& out, const metrics_gauges& gauges) const {
     write_header(out, "halfway_connections", "gauge",
                  "Client connections being served (those refused past --max-connections not "
                  "included).");
@@ -469,7 +480,9 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
     write_sample(out, "halfway_result_store_bytes", "", std::to_string(gauges.result_store_bytes));
     write_header(out, "halfway_stored_jobs", "gauge", "/v1/jobs records, live and ended.");
     write_sample(out, "halfway_stored_jobs", "", std::to_string(gauges.stored_jobs));
+}
 
+void metrics_registry::write_cache_figures(std::string& out, const metrics_gauges& gauges) const {
     write_header(out, "halfway_result_cache_bytes", "gauge",
                  "Bytes charged by the /v1/render result cache (images, keys, overhead).");
     write_sample(out, "halfway_result_cache_bytes", "", std::to_string(gauges.result_cache_bytes));
@@ -532,6 +545,19 @@ std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
                  std::to_string(gauges.mesh_cache_misses));
     write_sample(out, "halfway_cache_misses_total", "cache=\"geometry\"",
                  std::to_string(geometry_cache_misses_));
+}
+
+std::string metrics_registry::exposition(const metrics_gauges& gauges) const {
+    std::string out;
+    const std::lock_guard lock(mutex_);
+    write_request_counts(out);
+    write_job_counts(out);
+    write_worker_counts(out);
+    write_durations(out);
+    write_identity(out, gauges);
+    write_shared_store(out, gauges);
+    write_load_gauges(out, gauges);
+    write_cache_figures(out, gauges);
     out += process_exposition();
     return out;
 }

@@ -134,6 +134,15 @@ private:
         void observe_ms(double ms);
     };
     // The _bucket, _sum and _count samples of one histogram; `labels` (`route="/v1/render"`)
+    // The steps of exposition(), in the order they write; each is called under mutex_.
+    void write_request_counts(std::string& out) const;
+    void write_job_counts(std::string& out) const;
+    void write_worker_counts(std::string& out) const;
+    void write_durations(std::string& out) const;
+    void write_identity(std::string& out, const metrics_gauges& gauges) const;
+    void write_shared_store(std::string& out, const metrics_gauges& gauges) const;
+    void write_load_gauges(std::string& out, const metrics_gauges& gauges) const;
+    void write_cache_figures(std::string& out, const metrics_gauges& gauges) const;
     // go before each bucket's le.
     static void write_histogram_samples(std::string& out, std::string_view name,
                                         std::string_view labels, const histogram& values);
