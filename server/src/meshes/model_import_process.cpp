@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
+#include <optional>
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -16,6 +17,7 @@
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
+#include <utility>
 #include <vector>
 
 namespace halfway::server {
@@ -33,7 +35,7 @@ constexpr int exit_not_started = 127;
 
 constexpr std::size_t kept_stderr_bytes = 2048;
 
-// Closed on every exit path of run_model_import.
+// A file descriptor, closed on every exit path.
 class descriptor {
 public:
     descriptor() = default;
@@ -126,58 +128,63 @@ std::string memory_words(const model_import_bounds& bounds) {
     return "--import-memory-mib=" + std::to_string(bounds.memory_mib);
 }
 
-} // namespace
+// The four channels to the importer, each end closed on every exit path: stdin is one end of a
+// socket pair, not a pipe, so that send() with MSG_NOSIGNAL reports a child that stopped
+// reading as EPIPE, where a pipe's write would raise SIGPIPE in the daemon; the status pipe
+// carries exec's errno (exec closes it: EOF, nothing read, when the program started).
+struct importer_channels {
+    descriptor input_parent, input_child;
+    descriptor output_parent, output_child;
+    descriptor errors_parent, errors_child;
+    descriptor status_parent, status_child;
 
-bool address_space_bound_applies() {
-    return address_limit_possible;
+    // The parent's ends only, once the child has its own.
+    void close_child_ends() {
+        input_child.reset();
+        output_child.reset();
+        errors_child.reset();
+        status_child.reset();
+    }
+};
+
+// Opens every channel, or says why one could not be made.
+std::optional<std::string> open_channels(importer_channels& channels) {
+    int pair[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, pair) != 0) {
+        return std::string("cannot make the importer's stdin: ") + std::strerror(errno);
+    }
+    channels.input_parent.reset(pair[0]);
+    channels.input_child.reset(pair[1]);
+    const std::array<std::pair<descriptor*, descriptor*>, 3> pipes{{
+        {&channels.output_parent, &channels.output_child},
+        {&channels.errors_parent, &channels.errors_child},
+        {&channels.status_parent, &channels.status_child},
+    }};
+    constexpr std::array<const char*, 3> names{"stdout", "stderr", "status pipe"};
+    for (std::size_t i = 0; i < pipes.size(); ++i) {
+        if (::pipe2(pair, O_CLOEXEC) != 0) {
+            return std::string("cannot make the importer's ") + names[i] + ": " +
+                   std::strerror(errno);
+        }
+        pipes[i].first->reset(pair[0]);
+        pipes[i].second->reset(pair[1]);
+    }
+    return std::nullopt;
 }
 
-model_import_outcome run_model_import(const model_import_bounds& bounds, std::string_view format,
-                                      std::string_view model) {
-    using clock = std::chrono::steady_clock;
-    model_import_outcome out;
-    const auto started = clock::now();
-    const auto deadline = started + bounds.timeout;
-
-    // stdin is one end of a socket pair, not a pipe: send() with MSG_NOSIGNAL reports a child
-    // that stopped reading as EPIPE, where a pipe's write would raise SIGPIPE in the daemon.
-    int input[2], output[2], errors[2], status[2];
-    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, input) != 0) {
-        out.message = std::string("cannot make the importer's stdin: ") + std::strerror(errno);
-        return out;
-    }
-    descriptor input_parent(input[0]), input_child(input[1]);
-    if (::pipe2(output, O_CLOEXEC) != 0) {
-        out.message = std::string("cannot make the importer's stdout: ") + std::strerror(errno);
-        return out;
-    }
-    descriptor output_parent(output[0]), output_child(output[1]);
-    if (::pipe2(errors, O_CLOEXEC) != 0) {
-        out.message = std::string("cannot make the importer's stderr: ") + std::strerror(errno);
-        return out;
-    }
-    descriptor errors_parent(errors[0]), errors_child(errors[1]);
-    if (::pipe2(status, O_CLOEXEC) != 0) {
-        out.message =
-            std::string("cannot make the importer's status pipe: ") + std::strerror(errno);
-        return out;
-    }
-    descriptor status_parent(status[0]), status_child(status[1]);
-
-    std::vector<std::string> arguments{bounds.program, "--format", std::string(format),
-                                       "--max-face-vertices",
-                                       std::to_string(bounds.max_face_vertices)};
-    std::vector<char*> argv;
+// Everything the child needs between fork and exec, prepared before fork. `arguments` must
+// outlive the plan (argv points into it).
+child_plan plan_child(const model_import_bounds& bounds, const importer_channels& channels,
+                      std::vector<std::string>& arguments, std::vector<char*>& argv) {
     for (auto& argument : arguments) {
         argv.push_back(argument.data());
     }
     argv.push_back(nullptr);
-
     child_plan plan{};
-    plan.stdin_fd = input_child.get();
-    plan.stdout_fd = output_child.get();
-    plan.stderr_fd = errors_child.get();
-    plan.status_fd = status_child.get();
+    plan.stdin_fd = channels.input_child.get();
+    plan.stdout_fd = channels.output_child.get();
+    plan.stderr_fd = channels.errors_child.get();
+    plan.status_fd = channels.status_child.get();
     plan.program = bounds.program.c_str();
     plan.argv = argv.data();
     plan.limit_memory = bounds.memory_mib > 0 && address_limit_possible;
@@ -188,69 +195,105 @@ model_import_outcome run_model_import(const model_import_bounds& bounds, std::st
     plan.cpu = {cpu_seconds, cpu_seconds + 1};
     sigemptyset(&plan.no_signals_blocked);
     plan.highest_fd = static_cast<int>(std::min<long>(::sysconf(_SC_OPEN_MAX), 65536));
+    return plan;
+}
 
-    const pid_t child = ::fork();
-    if (child < 0) {
-        out.message = std::string("cannot start the importer: ") + std::strerror(errno);
-        return out;
-    }
-    if (child == 0) {
-        become_importer(plan);
-    }
-    input_child.reset();
-    output_child.reset();
-    errors_child.reset();
-    status_child.reset();
-
-    // exec closes the status pipe (EOF, nothing read) or the child writes its errno.
+// The errno exec failed with, read from the status pipe; 0 when the program started.
+int exec_error_of(const descriptor& status_parent) {
     int exec_error = 0;
     ssize_t status_read = 0;
     do {
         status_read = ::read(status_parent.get(), &exec_error, sizeof exec_error);
     } while (status_read < 0 && errno == EINTR);
-    if (status_read == static_cast<ssize_t>(sizeof exec_error)) {
-        int ignored = 0;
-        while (::waitpid(child, &ignored, 0) < 0 && errno == EINTR) {
-        }
-        out.message =
-            "the importer " + bounds.program + " could not be run: " + std::strerror(exec_error);
-        return out;
-    }
+    return status_read == static_cast<ssize_t>(sizeof exec_error) ? exec_error : 0;
+}
 
-    set_nonblocking(input_parent.get());
-    set_nonblocking(output_parent.get());
-    set_nonblocking(errors_parent.get());
-    std::size_t sent = 0;
-    std::string said;
+// What the exchange with a running importer ended with.
+struct exchange_end {
+    std::string said; // the start of its stderr
     bool timed_out = false;
     bool output_too_large = false;
+    std::string wait_error; // poll failed: why (the importer is then killed as if timed out)
+};
+
+// Sends the next piece of the model to the importer's stdin; closes it when all is sent (EOF
+// for the importer) or the importer stopped reading (its answer says why).
+void feed(descriptor& input, std::string_view model, std::size_t& sent) {
+    const ssize_t n = ::send(input.get(), model.data() + sent,
+                             std::min<std::size_t>(model.size() - sent, 1 << 16), MSG_NOSIGNAL);
+    if (n > 0) {
+        sent += static_cast<std::size_t>(n);
+    }
+    if (sent == model.size() || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+        input.reset();
+    }
+}
+
+// Reads what the importer wrote to stdout (into `mesh_json`, up to its bound) or to stderr
+// (the start of it, into end.said); closes the channel at its end.
+void drain(descriptor& channel, bool is_output, const model_import_bounds& bounds,
+           std::array<char, 1 << 16>& buffer, std::string& mesh_json, exchange_end& end) {
+    const ssize_t n = ::read(channel.get(), buffer.data(), buffer.size());
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
+        return;
+    }
+    if (n <= 0) {
+        channel.reset();
+        return;
+    }
+    if (is_output) {
+        mesh_json.append(buffer.data(), static_cast<std::size_t>(n));
+        if (mesh_json.size() > bounds.max_output_bytes) {
+            end.output_too_large = true;
+        }
+    } else if (end.said.size() < kept_stderr_bytes) {
+        end.said.append(buffer.data(), std::min<std::size_t>(static_cast<std::size_t>(n),
+                                                             kept_stderr_bytes - end.said.size()));
+    }
+}
+
+// Feeds the model to the importer's stdin and reads its stdout into `mesh_json` and its
+// stderr until both close, the deadline passes or the output passes its bound.
+exchange_end exchange_with_importer(importer_channels& channels, std::string_view model,
+                                    const model_import_bounds& bounds,
+                                    std::chrono::steady_clock::time_point deadline,
+                                    std::string& mesh_json) {
+    descriptor& input = channels.input_parent;
+    descriptor& output = channels.output_parent;
+    descriptor& errors = channels.errors_parent;
+    set_nonblocking(input.get());
+    set_nonblocking(output.get());
+    set_nonblocking(errors.get());
+    exchange_end end;
+    std::size_t sent = 0;
     std::array<char, 1 << 16> buffer{};
     if (model.empty()) {
-        input_parent.reset();
+        input.reset();
     }
-    while (output_parent.get() >= 0 || errors_parent.get() >= 0) {
-        const auto left =
-            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock::now()).count();
+    while (output.get() >= 0 || errors.get() >= 0) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                              deadline - std::chrono::steady_clock::now())
+                              .count();
         if (left <= 0) {
-            timed_out = true;
+            end.timed_out = true;
             break;
         }
         std::array<pollfd, 3> watched{};
         nfds_t count = 0;
-        if (input_parent.get() >= 0) {
-            watched[count++] = {input_parent.get(), POLLOUT, 0};
+        if (input.get() >= 0) {
+            watched[count++] = {input.get(), POLLOUT, 0};
         }
-        if (output_parent.get() >= 0) {
-            watched[count++] = {output_parent.get(), POLLIN, 0};
+        if (output.get() >= 0) {
+            watched[count++] = {output.get(), POLLIN, 0};
         }
-        if (errors_parent.get() >= 0) {
-            watched[count++] = {errors_parent.get(), POLLIN, 0};
+        if (errors.get() >= 0) {
+            watched[count++] = {errors.get(), POLLIN, 0};
         }
         const int ready =
             ::poll(watched.data(), count, static_cast<int>(std::min<long>(left, 1000)));
         if (ready < 0 && errno != EINTR) {
-            out.message = std::string("cannot wait for the importer: ") + std::strerror(errno);
-            timed_out = true; // kill it below
+            end.wait_error = std::string("cannot wait for the importer: ") + std::strerror(errno);
+            end.timed_out = true; // killed by the caller
             break;
         }
         if (ready <= 0) {
@@ -261,55 +304,35 @@ model_import_outcome run_model_import(const model_import_bounds& bounds, std::st
             if (entry.revents == 0) {
                 continue;
             }
-            if (entry.fd == input_parent.get()) {
-                const ssize_t n =
-                    ::send(entry.fd, model.data() + sent,
-                           std::min<std::size_t>(model.size() - sent, 1 << 16), MSG_NOSIGNAL);
-                if (n > 0) {
-                    sent += static_cast<std::size_t>(n);
-                }
-                // All sent (EOF for the importer), or it stopped reading (its answer says why).
-                if (sent == model.size() || (n < 0 && errno != EAGAIN && errno != EINTR)) {
-                    input_parent.reset();
-                }
-                continue;
-            }
-            const bool is_output = entry.fd == output_parent.get();
-            const ssize_t n = ::read(entry.fd, buffer.data(), buffer.size());
-            if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
-                continue;
-            }
-            if (n <= 0) {
-                (is_output ? output_parent : errors_parent).reset();
-                continue;
-            }
-            if (is_output) {
-                out.mesh_json.append(buffer.data(), static_cast<std::size_t>(n));
-                if (out.mesh_json.size() > bounds.max_output_bytes) {
-                    output_too_large = true;
-                }
-            } else if (said.size() < kept_stderr_bytes) {
-                said.append(buffer.data(), std::min<std::size_t>(static_cast<std::size_t>(n),
-                                                                 kept_stderr_bytes - said.size()));
+            if (entry.fd == input.get()) {
+                feed(input, model, sent);
+            } else {
+                drain(entry.fd == output.get() ? output : errors, entry.fd == output.get(), bounds,
+                      buffer, mesh_json, end);
             }
         }
-        if (output_too_large) {
+        if (end.output_too_large) {
             break;
         }
     }
-    input_parent.reset();
-    output_parent.reset();
-    errors_parent.reset();
+    input.reset();
+    output.reset();
+    errors.reset();
+    return end;
+}
 
-    // Both outputs are closed: the importer is exiting, or it closed them and runs on. It gets
-    // until the deadline either way.
+// Waits for the importer to exit, killing it once the exchange was cut short or the deadline
+// passes: both outputs are closed, so it is exiting, or it closed them and runs on, and it gets
+// until the deadline either way. Returns its wait status.
+int reap(pid_t child, std::chrono::steady_clock::time_point deadline, exchange_end& end) {
     int wait_status = 0;
     bool killed = false;
     for (;;) {
-        if ((timed_out || output_too_large || clock::now() >= deadline) && !killed) {
+        const bool past_deadline = std::chrono::steady_clock::now() >= deadline;
+        if ((end.timed_out || end.output_too_large || past_deadline) && !killed) {
             ::kill(child, SIGKILL);
             killed = true;
-            timed_out = timed_out || (!output_too_large && clock::now() >= deadline);
+            end.timed_out = end.timed_out || (!end.output_too_large && past_deadline);
         }
         const pid_t waited = ::waitpid(child, &wait_status, killed ? 0 : WNOHANG);
         if (waited == child) {
@@ -322,20 +345,26 @@ model_import_outcome run_model_import(const model_import_bounds& bounds, std::st
             std::this_thread::sleep_for(std::chrono::milliseconds(2));
         }
     }
+    return wait_status;
+}
 
-    said = trimmed(std::move(said));
+// The outcome of an importer that has exited with `wait_status` after `end`; `out` holds what
+// it wrote to stdout.
+void judge(const model_import_bounds& bounds, const exchange_end& end, int wait_status,
+           model_import_outcome& out) {
+    const std::string said = trimmed(end.said);
     out.result = model_import_outcome::kind::bounded;
-    if (output_too_large) {
+    if (end.output_too_large) {
         out.mesh_json.clear();
         out.message = "the imported mesh is larger than --import-max-output-bytes=" +
                       std::to_string(bounds.max_output_bytes) + " bytes of JSON";
-        return out;
+        return;
     }
-    if (timed_out) {
+    if (end.timed_out) {
         out.mesh_json.clear();
         out.message =
             "the importer took longer than " + timeout_words(bounds) + " and was killed (signal 9)";
-        return out;
+        return;
     }
     if (WIFSIGNALED(wait_status)) {
         const int signal = WTERMSIG(wait_status);
@@ -348,12 +377,12 @@ model_import_outcome run_model_import(const model_import_bounds& bounds, std::st
                           strsignal(signal) + ") reading the model: the file is malformed, or " +
                           "it needed more memory than " + memory_words(bounds);
         }
-        return out;
+        return;
     }
     const int exit_status = WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : -1;
     if (exit_status == 0) {
         out.result = model_import_outcome::kind::imported;
-        return out;
+        return;
     }
     out.mesh_json.clear();
     if (exit_status == exit_refused) {
@@ -365,6 +394,51 @@ model_import_outcome run_model_import(const model_import_bounds& bounds, std::st
         out.message = "the importer failed (exit status " + std::to_string(exit_status) + ")" +
                       (said.empty() ? std::string() : ": " + said);
     }
+}
+
+} // namespace
+
+bool address_space_bound_applies() {
+    return address_limit_possible;
+}
+
+model_import_outcome run_model_import(const model_import_bounds& bounds, std::string_view format,
+                                      std::string_view model) {
+    model_import_outcome out;
+    const auto deadline = std::chrono::steady_clock::now() + bounds.timeout;
+    importer_channels channels;
+    if (auto why = open_channels(channels)) {
+        out.message = std::move(*why);
+        return out;
+    }
+    std::vector<std::string> arguments{bounds.program, "--format", std::string(format),
+                                       "--max-face-vertices",
+                                       std::to_string(bounds.max_face_vertices)};
+    std::vector<char*> argv;
+    const child_plan plan = plan_child(bounds, channels, arguments, argv);
+    const pid_t child = ::fork();
+    if (child < 0) {
+        out.message = std::string("cannot start the importer: ") + std::strerror(errno);
+        return out;
+    }
+    if (child == 0) {
+        become_importer(plan);
+    }
+    channels.close_child_ends();
+    if (const int exec_error = exec_error_of(channels.status_parent); exec_error != 0) {
+        int ignored = 0;
+        while (::waitpid(child, &ignored, 0) < 0 && errno == EINTR) {
+        }
+        out.message =
+            "the importer " + bounds.program + " could not be run: " + std::strerror(exec_error);
+        return out;
+    }
+    exchange_end end = exchange_with_importer(channels, model, bounds, deadline, out.mesh_json);
+    if (!end.wait_error.empty()) {
+        out.message = end.wait_error;
+    }
+    const int wait_status = reap(child, deadline, end);
+    judge(bounds, end, wait_status, out);
     return out;
 }
 
