@@ -99,6 +99,234 @@ std::string join_attempts(const std::vector<std::string>& attempts) {
     return text;
 }
 
+// The displays to try for `req`, in order; what was found or passed over goes to `attempts`.
+// "auto" tries hardware devices first, then Mesa's surfaceless platform, then the software
+// devices.
+std::vector<candidate> candidates_for(const request& req, const std::string& device_option,
+                                      const egl::device_list& list,
+                                      std::vector<std::string>& attempts) {
+    std::vector<candidate> candidates;
+    const auto surfaceless = [&] {
+        if (egl::client().platform_surfaceless) {
+            candidates.push_back(candidate{});
+        } else {
+            attempts.push_back(
+                "Mesa surfaceless platform: no EGL_MESA_platform_surfaceless in the client "
+                "extensions");
+        }
+    };
+    const auto enumeration = [&] {
+        if (list.unavailable) {
+            attempts.push_back("EGL device enumeration: " + *list.unavailable);
+            return;
+        }
+        std::size_t hardware = 0;
+        for (const auto& d : list.devices) {
+            hardware += d.hardware ? 1 : 0;
+        }
+        attempts.push_back("EGL device enumeration: " + std::to_string(list.devices.size()) +
+                           " device(s), " + std::to_string(hardware) + " hardware");
+    };
+
+    switch (req.what) {
+    case request::kind::automatic:
+        enumeration();
+        for (const auto& d : list.devices) {
+            if (d.hardware) {
+                candidates.push_back(candidate{&d, true});
+            }
+        }
+        surfaceless();
+        for (const auto& d : list.devices) {
+            if (!d.hardware) {
+                candidates.push_back(candidate{&d, false});
+            }
+        }
+        break;
+    case request::kind::surfaceless:
+        surfaceless();
+        break;
+    case request::kind::index:
+        enumeration();
+        if (req.index < list.devices.size()) {
+            candidates.push_back(candidate{&list.devices[req.index], false});
+        } else {
+            attempts.push_back("EGL device " + device_option + ": absent (" +
+                               std::to_string(list.devices.size()) + " device(s))");
+        }
+        break;
+    case request::kind::path:
+        enumeration();
+        for (const auto& d : list.devices) {
+            if (same_file(req.path, d.drm_render_node) || same_file(req.path, d.drm_primary_node)) {
+                candidates.push_back(candidate{&d, false});
+                break;
+            }
+            attempts.push_back(d.description() + ": not " + req.path);
+        }
+        if (candidates.empty()) {
+            attempts.push_back(req.path + ": no EGL device has this DRM node");
+        }
+        break;
+    }
+    return candidates;
+}
+
+// The candidate's display, initialized, or a null reference with `why` set.
+egl::display_ref open_display(const candidate& c, std::string& why) {
+    const EGLDisplay raw =
+        c.device != nullptr
+            ? eglGetPlatformDisplay(EGL_PLATFORM_DEVICE_EXT, c.device->handle, nullptr)
+            : eglGetPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+    if (raw == EGL_NO_DISPLAY) {
+        why = "eglGetPlatformDisplay failed: " + egl::last_error();
+        return {};
+    }
+    return egl::display_ref::acquire(raw, why);
+}
+
+// Whether the display can give a desktop OpenGL core context with no surface, with OpenGL
+// bound on this thread; else false with `why` set.
+bool can_make_core_contexts(const egl::display_ref& display, std::string& why) {
+    const auto& ext = display.extensions();
+    const std::string version =
+        std::to_string(display.major()) + "." + std::to_string(display.minor());
+    if (!ext.opengl_api) {
+        why = "EGL " + version + " display without OpenGL in EGL_CLIENT_APIS";
+        return false;
+    }
+    if (!ext.create_context) {
+        why = "EGL " + version + " without EGL_KHR_create_context: cannot ask for 4.5 core";
+        return false;
+    }
+    if (!ext.surfaceless_context) {
+        why = "no EGL_KHR_surfaceless_context (a context with no surface is all we make)";
+        return false;
+    }
+    // eglBindAPI is per thread, and the default API of every thread is OpenGL ES: without this
+    // call on the creating thread, eglCreateContext makes an ES context (or refuses the
+    // desktop-GL profile attribute with EGL_BAD_ATTRIBUTE).
+    if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
+        why = "eglBindAPI(EGL_OPENGL_API) failed: " + egl::last_error();
+        return false;
+    }
+    return true;
+}
+
+// The config a context is made with: none where EGL_KHR_no_config_context allows it, else any
+// desktop-GL one that could have a pbuffer, since we never make a surface. Empty with `why`
+// set when there is none.
+std::optional<EGLConfig> choose_config(const egl::display_ref& display, std::string& why) {
+    EGLConfig config = EGL_NO_CONFIG_KHR;
+    if (display.extensions().no_config_context) {
+        return config;
+    }
+    const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE,
+                                        EGL_PBUFFER_BIT, EGL_NONE};
+    EGLint found = 0;
+    if (eglChooseConfig(display.get(), config_attributes, &config, 1, &found) != EGL_TRUE) {
+        why = "eglChooseConfig failed: " + egl::last_error();
+        return std::nullopt;
+    }
+    if (found < 1) {
+        why = "eglChooseConfig found no desktop OpenGL config";
+        return std::nullopt;
+    }
+    return config;
+}
+
+// A 4.5 core context, the debug bit off (EGL_CONTEXT_FLAGS_KHR has it). Robust access with
+// LOSE_CONTEXT_ON_RESET where EGL_EXT_create_context_robustness says the driver has it, so
+// glGetGraphicsResetStatus reports a GPU reset instead of rendering garbage; when the driver
+// refuses that, a plain one, and `note` says why. These KHR names have the values of EGL 1.5's
+// core attributes. EGL_NO_CONTEXT when both fail (egl::last_error() says why).
+EGLContext create_core_context(const egl::display_ref& display, EGLConfig config,
+                               std::string& note) {
+    const auto create = [&](bool robust) {
+        std::vector<EGLint> attributes = {
+            EGL_CONTEXT_MAJOR_VERSION_KHR,
+            4,
+            EGL_CONTEXT_MINOR_VERSION_KHR,
+            5,
+            EGL_CONTEXT_OPENGL_PROFILE_MASK_KHR,
+            EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT_KHR,
+            EGL_CONTEXT_FLAGS_KHR,
+            robust ? EGL_CONTEXT_OPENGL_ROBUST_ACCESS_BIT_KHR : 0,
+        };
+        if (robust) {
+            attributes.insert(attributes.end(), {EGL_CONTEXT_OPENGL_RESET_NOTIFICATION_STRATEGY_KHR,
+                                                 EGL_LOSE_CONTEXT_ON_RESET_KHR});
+        }
+        attributes.push_back(EGL_NONE);
+        // No share context: objects of one gl_context are never visible in another.
+        return eglCreateContext(display.get(), config, EGL_NO_CONTEXT, attributes.data());
+    };
+    EGLContext context = EGL_NO_CONTEXT;
+    if (display.extensions().create_context_robustness) {
+        context = create(true);
+        if (context == EGL_NO_CONTEXT) {
+            note = " (robust access refused: " + egl::last_error() + ")";
+        }
+    }
+    if (context == EGL_NO_CONTEXT) {
+        context = create(false);
+    }
+    return context;
+}
+
+// What the context current on this thread is, into `info`, and whether it is one we take: 4.5
+// or later, core, no GL error, and not a software rasteriser where the candidate refuses one.
+bool describe_current_context(EGLDisplay display, const candidate& c, backend_info& info,
+                              std::string& why) {
+    info.egl_vendor = egl_string(display, EGL_VENDOR);
+    info.egl_version = egl_string(display, EGL_VERSION);
+    info.gl_vendor = gl_string(GL_VENDOR);
+    info.gl_renderer = gl_string(GL_RENDERER);
+    info.gl_version = gl_string(GL_VERSION);
+    info.glsl_version = gl_string(GL_SHADING_LANGUAGE_VERSION);
+    GLint major = 0;
+    GLint minor = 0;
+    GLint profile = 0;
+    GLint flags = 0;
+    GLint strategy = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    glGetIntegerv(GL_MINOR_VERSION, &minor);
+    glGetIntegerv(GL_CONTEXT_PROFILE_MASK, &profile);
+    glGetIntegerv(GL_CONTEXT_FLAGS, &flags);
+    glGetIntegerv(GL_RESET_NOTIFICATION_STRATEGY, &strategy);
+    info.robust_access =
+        (flags & GL_CONTEXT_FLAG_ROBUST_ACCESS_BIT) != 0 && strategy == GL_LOSE_CONTEXT_ON_RESET;
+    const auto errors = drain_gl_errors();
+    if (major < 4 || (major == 4 && minor < 5)) {
+        why = "got OpenGL " + std::to_string(major) + "." + std::to_string(minor) + " (" +
+              info.gl_version + "), below 4.5";
+        return false;
+    }
+    if ((profile & GL_CONTEXT_CORE_PROFILE_BIT) == 0) {
+        why = "got a context without the core profile bit (" + info.gl_version + ")";
+        return false;
+    }
+    if (errors) {
+        why = "GL errors while querying a new context: " + *errors;
+        return false;
+    }
+    if (c.reject_software_renderer && is_software_renderer(info.gl_renderer)) {
+        why = "only a software rasteriser (" + info.gl_renderer + ") on a hardware device";
+        return false;
+    }
+    if (c.device != nullptr) {
+        info.platform = "device";
+        info.device = c.device->description();
+    } else {
+        info.platform = "surfaceless";
+        info.device = "Mesa surfaceless platform";
+        if (const auto on = egl::display_device_description(display); !on.empty()) {
+            info.device += " on " + on;
+        }
+    }
+    return true;
+}
+
 } // namespace
 
 context_error::context_error(const std::string& summary, std::vector<std::string> attempts)
@@ -159,75 +387,10 @@ gl_context gl_context::create(const context_options& options) {
                                 "\" is not auto, surfaceless, a device index or a /dev path",
                             {});
     }
-
     std::vector<std::string> attempts;
     const auto list =
         req->what == request::kind::surfaceless ? egl::device_list{} : egl::enumerate_devices();
-    std::vector<candidate> candidates;
-    const auto surfaceless = [&] {
-        if (egl::client().platform_surfaceless) {
-            candidates.push_back(candidate{});
-        } else {
-            attempts.push_back(
-                "Mesa surfaceless platform: no EGL_MESA_platform_surfaceless in the client "
-                "extensions");
-        }
-    };
-    const auto enumeration = [&] {
-        if (list.unavailable) {
-            attempts.push_back("EGL device enumeration: " + *list.unavailable);
-            return;
-        }
-        std::size_t hardware = 0;
-        for (const auto& d : list.devices) {
-            hardware += d.hardware ? 1 : 0;
-        }
-        attempts.push_back("EGL device enumeration: " + std::to_string(list.devices.size()) +
-                           " device(s), " + std::to_string(hardware) + " hardware");
-    };
-
-    switch (req->what) {
-    case request::kind::automatic:
-        enumeration();
-        for (const auto& d : list.devices) {
-            if (d.hardware) {
-                candidates.push_back(candidate{&d, true});
-            }
-        }
-        surfaceless();
-        for (const auto& d : list.devices) {
-            if (!d.hardware) {
-                candidates.push_back(candidate{&d, false});
-            }
-        }
-        break;
-    case request::kind::surfaceless:
-        surfaceless();
-        break;
-    case request::kind::index:
-        enumeration();
-        if (req->index < list.devices.size()) {
-            candidates.push_back(candidate{&list.devices[req->index], false});
-        } else {
-            attempts.push_back("EGL device " + options.device + ": absent (" +
-                               std::to_string(list.devices.size()) + " device(s))");
-        }
-        break;
-    case request::kind::path:
-        enumeration();
-        for (const auto& d : list.devices) {
-            if (same_file(req->path, d.drm_render_node) ||
-                same_file(req->path, d.drm_primary_node)) {
-                candidates.push_back(candidate{&d, false});
-                break;
-            }
-            attempts.push_back(d.description() + ": not " + req->path);
-        }
-        if (candidates.empty()) {
-            attempts.push_back(req->path + ": no EGL device has this DRM node");
-        }
-        break;
-    }
+    const std::vector<candidate> candidates = candidates_for(*req, options.device, list, attempts);
 
     // A failed create leaves the thread's previous context current again.
     const EGLDisplay previous_display = eglGetCurrentDisplay();
@@ -255,94 +418,18 @@ gl_context gl_context::create(const context_options& options) {
 }
 
 std::unique_ptr<gl_context::impl> gl_context::impl::open(const candidate& c, std::string& why) {
-    const EGLDisplay raw =
-        c.device != nullptr
-            ? eglGetPlatformDisplay(EGL_PLATFORM_DEVICE_EXT, c.device->handle, nullptr)
-            : eglGetPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
-    if (raw == EGL_NO_DISPLAY) {
-        why = "eglGetPlatformDisplay failed: " + egl::last_error();
-        return nullptr;
-    }
     auto state = std::make_unique<impl>();
-    state->display = egl::display_ref::acquire(raw, why);
-    if (!state->display) {
+    state->display = open_display(c, why);
+    if (!state->display || !can_make_core_contexts(state->display, why)) {
         return nullptr;
     }
     const EGLDisplay display = state->display.get();
-    const auto& ext = state->display.extensions();
-    const std::string version =
-        std::to_string(state->display.major()) + "." + std::to_string(state->display.minor());
-    if (!ext.opengl_api) {
-        why = "EGL " + version + " display without OpenGL in EGL_CLIENT_APIS";
+    const auto config = choose_config(state->display, why);
+    if (!config) {
         return nullptr;
     }
-    if (!ext.create_context) {
-        why = "EGL " + version + " without EGL_KHR_create_context: cannot ask for 4.5 core";
-        return nullptr;
-    }
-    if (!ext.surfaceless_context) {
-        why = "no EGL_KHR_surfaceless_context (a context with no surface is all we make)";
-        return nullptr;
-    }
-
-    // eglBindAPI is per thread, and the default API of every thread is OpenGL ES: without this
-    // call on the creating thread, eglCreateContext makes an ES context (or refuses the
-    // desktop-GL profile attribute with EGL_BAD_ATTRIBUTE).
-    if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
-        why = "eglBindAPI(EGL_OPENGL_API) failed: " + egl::last_error();
-        return nullptr;
-    }
-
-    EGLConfig config = EGL_NO_CONFIG_KHR;
-    if (!ext.no_config_context) {
-        // Without EGL_KHR_no_config_context a context needs a config; any desktop-GL one
-        // that could have a pbuffer will do, since we never make a surface.
-        const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE,
-                                            EGL_PBUFFER_BIT, EGL_NONE};
-        EGLint found = 0;
-        if (eglChooseConfig(display, config_attributes, &config, 1, &found) != EGL_TRUE) {
-            why = "eglChooseConfig failed: " + egl::last_error();
-            return nullptr;
-        }
-        if (found < 1) {
-            why = "eglChooseConfig found no desktop OpenGL config";
-            return nullptr;
-        }
-    }
-
-    // 4.5 core, the debug bit off (EGL_CONTEXT_FLAGS_KHR has it). Robust access with
-    // LOSE_CONTEXT_ON_RESET where EGL_EXT_create_context_robustness says the driver has it, so
-    // glGetGraphicsResetStatus reports a GPU reset instead of rendering garbage. These KHR
-    // names have the values of EGL 1.5's core attributes.
-    const auto create = [&](bool robust) {
-        std::vector<EGLint> attributes = {
-            EGL_CONTEXT_MAJOR_VERSION_KHR,
-            4,
-            EGL_CONTEXT_MINOR_VERSION_KHR,
-            5,
-            EGL_CONTEXT_OPENGL_PROFILE_MASK_KHR,
-            EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT_KHR,
-            EGL_CONTEXT_FLAGS_KHR,
-            robust ? EGL_CONTEXT_OPENGL_ROBUST_ACCESS_BIT_KHR : 0,
-        };
-        if (robust) {
-            attributes.insert(attributes.end(), {EGL_CONTEXT_OPENGL_RESET_NOTIFICATION_STRATEGY_KHR,
-                                                 EGL_LOSE_CONTEXT_ON_RESET_KHR});
-        }
-        attributes.push_back(EGL_NONE);
-        // No share context: objects of one gl_context are never visible in another.
-        return eglCreateContext(display, config, EGL_NO_CONTEXT, attributes.data());
-    };
     std::string note;
-    if (ext.create_context_robustness) {
-        state->context = create(true);
-        if (state->context == EGL_NO_CONTEXT) {
-            note = " (robust access refused: " + egl::last_error() + ")";
-        }
-    }
-    if (state->context == EGL_NO_CONTEXT) {
-        state->context = create(false);
-    }
+    state->context = create_core_context(state->display, *config, note);
     if (state->context == EGL_NO_CONTEXT) {
         why = "eglCreateContext(OpenGL 4.5 core) failed: " + egl::last_error() + note;
         return nullptr;
@@ -351,54 +438,8 @@ std::unique_ptr<gl_context::impl> gl_context::impl::open(const candidate& c, std
         why = "eglMakeCurrent(EGL_NO_SURFACE) failed: " + egl::last_error();
         return nullptr;
     }
-
-    auto& info = state->info;
-    info.egl_vendor = egl_string(display, EGL_VENDOR);
-    info.egl_version = egl_string(display, EGL_VERSION);
-    info.gl_vendor = gl_string(GL_VENDOR);
-    info.gl_renderer = gl_string(GL_RENDERER);
-    info.gl_version = gl_string(GL_VERSION);
-    info.glsl_version = gl_string(GL_SHADING_LANGUAGE_VERSION);
-    GLint major = 0;
-    GLint minor = 0;
-    GLint profile = 0;
-    GLint flags = 0;
-    GLint strategy = 0;
-    glGetIntegerv(GL_MAJOR_VERSION, &major);
-    glGetIntegerv(GL_MINOR_VERSION, &minor);
-    glGetIntegerv(GL_CONTEXT_PROFILE_MASK, &profile);
-    glGetIntegerv(GL_CONTEXT_FLAGS, &flags);
-    glGetIntegerv(GL_RESET_NOTIFICATION_STRATEGY, &strategy);
-    info.robust_access =
-        (flags & GL_CONTEXT_FLAG_ROBUST_ACCESS_BIT) != 0 && strategy == GL_LOSE_CONTEXT_ON_RESET;
-    const auto errors = drain_gl_errors();
-    if (major < 4 || (major == 4 && minor < 5)) {
-        why = "got OpenGL " + std::to_string(major) + "." + std::to_string(minor) + " (" +
-              info.gl_version + "), below 4.5";
+    if (!describe_current_context(display, c, state->info, why)) {
         return nullptr;
-    }
-    if ((profile & GL_CONTEXT_CORE_PROFILE_BIT) == 0) {
-        why = "got a context without the core profile bit (" + info.gl_version + ")";
-        return nullptr;
-    }
-    if (errors) {
-        why = "GL errors while querying a new context: " + *errors;
-        return nullptr;
-    }
-    if (c.reject_software_renderer && is_software_renderer(info.gl_renderer)) {
-        why = "only a software rasteriser (" + info.gl_renderer + ") on a hardware device";
-        return nullptr;
-    }
-
-    if (c.device != nullptr) {
-        info.platform = "device";
-        info.device = c.device->description();
-    } else {
-        info.platform = "surfaceless";
-        info.device = "Mesa surfaceless platform";
-        if (const auto on = egl::display_device_description(display); !on.empty()) {
-            info.device += " on " + on;
-        }
     }
     why = note; // on success, what the outcome "ok" should add
     return state;
