@@ -155,7 +155,7 @@ std::uint32_t regime_of(const std::vector<eye_light>& lights, glm::dvec3 p, glm:
 }
 
 // A point of the primitive's parametric surface (the same parameterisation as
-// renderer/primitives.cpp; sampled_error's surface_at).
+// renderer/src/geometry/primitives.cpp; grid_sampler's surface_at).
 struct surface_point {
     glm::dvec3 position;
     glm::dvec3 normal;
@@ -270,68 +270,66 @@ struct grid_error {
     double sagitta_px = 0;
 };
 
-grid_error sampled_error(const protocol::scene& scene, const protocol::object& object,
-                         std::uint32_t slices, std::uint32_t stacks) {
-    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
-    const glm::dmat4 model_view = view * object.model;
-    const glm::dmat3 normals = normal_matrix(glm::dmat3(model_view));
-    const auto lights = lights_in_eye_space(scene, view);
-    const double aspect = double(scene.image.width) / double(scene.image.height);
-    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
-    const bool orthographic = scene.view.projection == protocol::projection_kind::orthographic;
+// The sin and cos of the parameter at every quarter of a grid step of `steps` steps over `turn`.
+std::vector<std::array<double, 2>> quarter_table(std::uint32_t steps, double turn) {
+    std::vector<std::array<double, 2>> table(std::size_t{4} * steps + 1);
+    for (std::size_t k = 0; k < table.size(); ++k) {
+        const double angle = turn * (double(k) / 4) / steps;
+        table[k] = {std::sin(angle), std::cos(angle)};
+    }
+    return table;
+}
 
-    // Points 1.5 px or less from the silhouette are not scored.
-    const double radius_px = radius_in_pixels(scene, object);
-    const double inner = std::max(0.0, 1 - silhouette_margin_px / std::max(radius_px, 1e-300));
-    const double min_facing = std::sqrt(std::max(0.0, 1 - inner * inner));
+// One object's grid of slices x stacks cells (per patch, for a teapot) sampled in double: the
+// exact shading at five points of every cell against what the drawn cell shows there.
+class grid_sampler {
+public:
+    grid_sampler(const protocol::scene& scene, const protocol::object& object, std::uint32_t slices,
+                 std::uint32_t stacks)
+        : scene_(scene), object_(object), slices_(slices), stacks_(stacks),
+          view_(look_at(scene.view.eye, scene.view.at, scene.view.up)),
+          model_view_(view_ * object.model), normals_(normal_matrix(glm::dmat3(model_view_))),
+          lights_(lights_in_eye_space(scene, view_)),
+          projection_(projection_matrix(scene.view,
+                                        double(scene.image.width) / double(scene.image.height))),
+          orthographic_(scene.view.projection == protocol::projection_kind::orthographic),
+          vertex_shading_(scene.shading == protocol::shading_mode::vertex),
+          radius_px_(radius_in_pixels(scene, object)),
+          is_sphere_(std::holds_alternative<protocol::sphere>(object.shape)),
+          torus_(std::get_if<protocol::torus>(&object.shape)),
+          pot_(std::get_if<protocol::teapot>(&object.shape)),
+          sphere_radius_(is_sphere_ ? std::get<protocol::sphere>(object.shape).radius : 0.0),
+          along_(quarter_table(stacks, is_sphere_ ? pi : 2 * pi)),
+          around_(quarter_table(slices, 2 * pi)),
+          teapot_table_(pot_ != nullptr && slices == stacks ? teapot_quarter_grid(slices)
+                                                            : nullptr),
+          table_side_(std::size_t{4} * slices + 1) {
+        // Points 1.5 px or less from the silhouette are not scored.
+        const double inner = std::max(0.0, 1 - silhouette_margin_px / std::max(radius_px_, 1e-300));
+        min_facing_ = std::sqrt(std::max(0.0, 1 - inner * inner));
+        // Pixels per eye-space unit at the object's depth (for the sagitta).
+        const double eye_scale = glm::length(glm::dmat3(model_view_)[0]);
+        pixels_per_unit_ = radius_px_ / std::max(bounding_radius(object.shape) * eye_scale, 1e-300);
+    }
 
-    // The parameter's sines and cosines at every quarter of a grid step, computed once: the
-    // grid's corners and the samples inside its cells all lie on them. Row i of stacks is the
-    // angle pi i / stacks on a sphere (from the pole), 2 pi i / stacks round a torus's tube;
-    // column j is 2 pi j / slices round the axis.
-    const bool is_sphere = std::holds_alternative<protocol::sphere>(object.shape);
-    const auto quarter_table = [](std::uint32_t steps, double turn) {
-        std::vector<std::array<double, 2>> table(std::size_t{4} * steps + 1);
-        for (std::size_t k = 0; k < table.size(); ++k) {
-            const double angle = turn * (double(k) / 4) / steps;
-            table[k] = {std::sin(angle), std::cos(angle)};
+    grid_error measure() {
+        const std::size_t patch_count = pot_ != nullptr ? renderer::teapot_data::patch_count : 1;
+        for (patch_ = 0; patch_ < patch_count; ++patch_) {
+            build_grid();
+            for (std::uint32_t i = 0; i < stacks_; ++i) {
+                for (std::uint32_t j = 0; j < slices_; ++j) {
+                    score_cell(i, j);
+                }
+            }
         }
-        return table;
-    };
-    const auto along = quarter_table(stacks, is_sphere ? pi : 2 * pi);
-    const auto around = quarter_table(slices, 2 * pi);
-    const auto* torus = std::get_if<protocol::torus>(&object.shape);
-    const auto* pot = std::get_if<protocol::teapot>(&object.shape);
-    const double sphere_radius = is_sphere ? std::get<protocol::sphere>(object.shape).radius : 0.0;
-    // A teapot is sampled patch by patch, each patch a stacks x slices grid over its [0, 1]^2.
-    const std::size_t patch_count = pot != nullptr ? renderer::teapot_data::patch_count : 1;
-    std::size_t patch = 0;
-    const std::vector<surface_point>* teapot_table =
-        pot != nullptr && slices == stacks ? teapot_quarter_grid(slices) : nullptr;
-    const std::size_t table_side = std::size_t{4} * slices + 1;
-    // Row and column in quarters of a grid step.
-    const auto surface_at = [&](std::size_t qi, std::size_t qj) {
-        if (teapot_table != nullptr) {
-            const surface_point& p = (*teapot_table)[(patch * table_side + qi) * table_side + qj];
-            return surface_point{pot->size * p.position, p.normal};
-        }
-        if (pot != nullptr) {
-            const auto p =
-                teapot::evaluate(patch, double(qj) / (4.0 * slices), double(qi) / (4.0 * stacks));
-            return surface_point{teapot::to_object_space(p.position, pot->size),
-                                 teapot::normal_to_object_space(p.normal)};
-        }
-        const auto [sin_a, cos_a] = along[qi];
-        const auto [sin_r, cos_r] = around[qj];
-        if (torus == nullptr) {
-            const glm::dvec3 n{sin_a * cos_r, cos_a, -sin_a * sin_r};
-            return surface_point{sphere_radius * n, n};
-        }
-        const double reach = torus->major_radius + torus->minor_radius * cos_a;
-        const glm::dvec3 n{cos_a * cos_r, sin_a, -cos_a * sin_r};
-        return surface_point{{reach * cos_r, torus->minor_radius * sin_a, -reach * sin_r}, n};
-    };
+        worst_.smooth *= 255;
+        worst_.straddling *= 255;
+        worst_.smooth_rms =
+            weight_sum_ > 0 ? 255 * std::sqrt(weighted_square_sum_ / weight_sum_) : 0;
+        return worst_;
+    }
 
+private:
     // Shading is most of the cost, so a point is shaded only once it is known to be scored (a
     // sample) or to be the corner of a scored sample's cell.
     struct vertex {
@@ -341,46 +339,90 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
         std::uint32_t regime = 0;
         bool shaded = false;
     };
-    // The normal in eye space, not yet unit (unit_normal makes it so).
-    const auto eye_vertex_raw = [&](std::size_t qi, std::size_t qj) {
+    // Where a cell is sampled, in quarters of a grid step from its first corner.
+    static constexpr std::array<std::array<int, 2>, 5> samples{
+        {{2, 2}, {1, 1}, {3, 1}, {1, 3}, {3, 3}}};
+
+    // The surface at row `qi` and column `qj`, in quarters of a grid step: rows of stacks are
+    // the angle pi i / stacks on a sphere (from the pole), 2 pi i / stacks round a torus's tube;
+    // columns are 2 pi j / slices round the axis. A teapot is sampled patch by patch, each
+    // patch a stacks x slices grid over its [0, 1]^2.
+    surface_point surface_at(std::size_t qi, std::size_t qj) const {
+        if (teapot_table_ != nullptr) {
+            const surface_point& p =
+                (*teapot_table_)[(patch_ * table_side_ + qi) * table_side_ + qj];
+            return surface_point{pot_->size * p.position, p.normal};
+        }
+        if (pot_ != nullptr) {
+            const auto p = teapot::evaluate(patch_, double(qj) / (4.0 * slices_),
+                                            double(qi) / (4.0 * stacks_));
+            return surface_point{teapot::to_object_space(p.position, pot_->size),
+                                 teapot::normal_to_object_space(p.normal)};
+        }
+        const auto [sin_a, cos_a] = along_[qi];
+        const auto [sin_r, cos_r] = around_[qj];
+        if (torus_ == nullptr) {
+            const glm::dvec3 n{sin_a * cos_r, cos_a, -sin_a * sin_r};
+            return surface_point{sphere_radius_ * n, n};
+        }
+        const double reach = torus_->major_radius + torus_->minor_radius * cos_a;
+        const glm::dvec3 n{cos_a * cos_r, sin_a, -cos_a * sin_r};
+        return surface_point{{reach * cos_r, torus_->minor_radius * sin_a, -reach * sin_r}, n};
+    }
+
+    // In eye space, the normal not yet unit (unit_normal makes it so).
+    vertex eye_vertex_raw(std::size_t qi, std::size_t qj) const {
         const auto p = surface_at(qi, qj);
         vertex v;
-        v.position = glm::dvec3(model_view * glm::dvec4(p.position, 1));
-        v.normal = normals * p.normal;
+        v.position = glm::dvec3(model_view_ * glm::dvec4(p.position, 1));
+        v.normal = normals_ * p.normal;
         return v;
-    };
-    const auto unit_normal = [](vertex& v) {
+    }
+
+    static void unit_normal(vertex& v) {
         const double length = glm::length(v.normal);
         if (length > 0) {
             v.normal /= length;
         }
-    };
-    const auto eye_vertex = [&](std::size_t qi, std::size_t qj) {
+    }
+
+    vertex eye_vertex(std::size_t qi, std::size_t qj) const {
         vertex v = eye_vertex_raw(qi, qj);
         unit_normal(v);
         return v;
-    };
-    const auto shade_vertex = [&](vertex& v) {
+    }
+
+    void shade_vertex(vertex& v) const {
         if (!v.shaded) {
-            v.colour = shade(scene, lights, object.surface, v.position, v.normal);
-            v.regime = regime_of(lights, v.position, v.normal);
+            v.colour = shade(scene_, lights_, object_.surface, v.position, v.normal);
+            v.regime = regime_of(lights_, v.position, v.normal);
             v.shaded = true;
         }
-    };
-    std::vector<vertex> grid;
-    const auto at = [&](std::uint32_t i, std::uint32_t j) -> vertex& {
-        return grid[std::size_t{i} * (slices + 1) + j];
-    };
-    constexpr std::array<std::array<int, 2>, 5> samples{{{2, 2}, {1, 1}, {3, 1}, {1, 3}, {3, 3}}};
-    const bool vertex_shading = scene.shading == protocol::shading_mode::vertex;
+    }
+
+    vertex& at(std::uint32_t i, std::uint32_t j) {
+        return grid_[std::size_t{i} * (slices_ + 1) + j];
+    }
+
+    // The current patch's corners, in eye space.
+    void build_grid() {
+        grid_.clear();
+        grid_.reserve(std::size_t{stacks_ + 1} * (slices_ + 1));
+        for (std::uint32_t i = 0; i <= stacks_; ++i) {
+            for (std::uint32_t j = 0; j <= slices_; ++j) {
+                grid_.push_back(eye_vertex(std::size_t{4} * i, std::size_t{4} * j));
+            }
+        }
+    }
+
     // A cell's area in pixels, from its corners projected (the quad's shoelace).
-    const auto screen_area = [&](const vertex* const* corners) {
+    double screen_area(const vertex* const* corners) const {
         glm::dvec2 pixel[4];
         for (int k = 0; k < 4; ++k) {
-            const glm::dvec4 clip = projection * glm::dvec4(corners[k]->position, 1);
+            const glm::dvec4 clip = projection_ * glm::dvec4(corners[k]->position, 1);
             const double w = std::abs(clip.w) > 1e-300 ? clip.w : 1e-300;
             pixel[k] =
-                glm::dvec2(clip.x / w * scene.image.width, clip.y / w * scene.image.height) / 2.0;
+                glm::dvec2(clip.x / w * scene_.image.width, clip.y / w * scene_.image.height) / 2.0;
         }
         const int order[4] = {0, 1, 3, 2}; // around the cell
         double twice = 0;
@@ -390,115 +432,140 @@ grid_error sampled_error(const protocol::scene& scene, const protocol::object& o
             twice += a.x * b.y - a.y * b.x;
         }
         return std::abs(twice) / 2;
-    };
-    double weighted_square_sum = 0;
-    double weight_sum = 0;
-    grid_error worst;
-    // Pixels per eye-space unit at the object's depth (for the sagitta).
-    const double eye_scale = glm::length(glm::dmat3(model_view)[0]);
-    const double pixels_per_unit =
-        radius_px / std::max(bounding_radius(object.shape) * eye_scale, 1e-300);
-    for (patch = 0; patch < patch_count; ++patch) {
-        grid.clear();
-        grid.reserve(std::size_t{stacks + 1} * (slices + 1));
-        for (std::uint32_t i = 0; i <= stacks; ++i) {
-            for (std::uint32_t j = 0; j <= slices; ++j) {
-                grid.push_back(eye_vertex(std::size_t{4} * i, std::size_t{4} * j));
-            }
+    }
+
+    void score_cell(std::uint32_t i, std::uint32_t j) {
+        vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
+        if (pot_ != nullptr) {
+            const glm::dvec3 mean = (corners[0]->position + corners[1]->position +
+                                     corners[2]->position + corners[3]->position) /
+                                    4.0;
+            const glm::dvec3 centre =
+                eye_vertex(std::size_t{4} * i + 2, std::size_t{4} * j + 2).position;
+            worst_.sagitta_px =
+                std::max(worst_.sagitta_px, glm::length(centre - mean) * pixels_per_unit_);
         }
-        for (std::uint32_t i = 0; i < stacks; ++i) {
-            for (std::uint32_t j = 0; j < slices; ++j) {
-                vertex* corners[4] = {&at(i, j), &at(i + 1, j), &at(i, j + 1), &at(i + 1, j + 1)};
-                if (pot != nullptr) {
-                    const glm::dvec3 mean = (corners[0]->position + corners[1]->position +
-                                             corners[2]->position + corners[3]->position) /
-                                            4.0;
-                    const glm::dvec3 centre =
-                        eye_vertex(std::size_t{4} * i + 2, std::size_t{4} * j + 2).position;
-                    worst.sagitta_px =
-                        std::max(worst.sagitta_px, glm::length(centre - mean) * pixels_per_unit);
-                }
-                double area = -1; // once a sample is scored
-                for (const auto& [quarter_u, quarter_w] : samples) {
-                    vertex exact = eye_vertex_raw(std::size_t{4} * i + quarter_u,
-                                                  std::size_t{4} * j + quarter_w);
-                    // A point facing away fails the test below whatever the lengths (min_facing
-                    // is not negative): rejected on the sign alone, before the two square roots
-                    // and divisions the test costs. About half the points of a closed surface.
-                    if (glm::dot(exact.normal,
-                                 orthographic ? glm::dvec3(0, 0, 1) : -exact.position) < 0) {
-                        continue;
-                    }
-                    unit_normal(exact);
-                    const glm::dvec3 to_eye =
-                        orthographic ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
-                    if (glm::dot(exact.normal, to_eye) < min_facing) {
-                        continue;
-                    }
-                    const glm::dvec4 clip = projection * glm::dvec4(exact.position, 1);
-                    if (clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
-                        clip.z < 0 || clip.z > clip.w) {
-                        continue;
-                    }
-                    shade_vertex(exact);
-                    for (vertex* c : corners) {
-                        shade_vertex(*c);
-                    }
-                    if (area < 0) {
-                        area = screen_area(corners);
-                    }
-                    const double u = quarter_u / 4.0;
-                    const double w = quarter_w / 4.0;
-                    const bool straddles =
-                        std::any_of(std::begin(corners), std::end(corners),
-                                    [&](const vertex* c) { return c->regime != exact.regime; });
-                    const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
-                    glm::dvec3 drawn(0);
-                    if (vertex_shading) {
-                        for (int k = 0; k < 4; ++k) {
-                            drawn += weights[k] * corners[k]->colour;
-                        }
-                    } else {
-                        glm::dvec3 p(0);
-                        glm::dvec3 n(0);
-                        for (int k = 0; k < 4; ++k) {
-                            p += weights[k] * corners[k]->position;
-                            n += weights[k] * corners[k]->normal;
-                        }
-                        drawn = shade(scene, lights, object.surface, p, n);
-                    }
-                    if (straddles) {
-                        // The height of the step Gouraud smears: at each corner on the lit side,
-                        // what the terms that switch off across the cell contribute there.
-                        for (const vertex* c : corners) {
-                            const std::uint32_t switching = c->regime & ~exact.regime;
-                            std::uint32_t differing = 0;
-                            for (const vertex* other : corners) {
-                                differing |= c->regime & ~other->regime;
-                            }
-                            const std::uint32_t off = switching | differing;
-                            if (off == 0) {
-                                continue;
-                            }
-                            const glm::dvec3 step =
-                                glm::abs(c->colour - shade(scene, lights, object.surface,
-                                                           c->position, c->normal, off));
-                            worst.straddling = std::max({worst.straddling, step.r, step.g, step.b});
-                        }
-                        continue;
-                    }
-                    const glm::dvec3 error = glm::abs(drawn - exact.colour);
-                    worst.smooth = std::max({worst.smooth, error.r, error.g, error.b});
-                    weighted_square_sum += area * glm::dot(error, error) / 3;
-                    weight_sum += area;
-                }
+        double area = -1; // once a sample is scored
+        for (const auto& [quarter_u, quarter_w] : samples) {
+            vertex exact =
+                eye_vertex_raw(std::size_t{4} * i + quarter_u, std::size_t{4} * j + quarter_w);
+            if (!scored(exact)) {
+                continue;
             }
+            shade_vertex(exact);
+            for (vertex* c : corners) {
+                shade_vertex(*c);
+            }
+            if (area < 0) {
+                area = screen_area(corners);
+            }
+            score_sample(corners, exact, quarter_u / 4.0, quarter_w / 4.0, area);
         }
     }
-    worst.smooth *= 255;
-    worst.straddling *= 255;
-    worst.smooth_rms = weight_sum > 0 ? 255 * std::sqrt(weighted_square_sum / weight_sum) : 0;
-    return worst;
+
+    // Whether a sample point is scored: facing the eye by more than the silhouette margin and
+    // inside the view volume. Makes the normal unit when it gets that far.
+    bool scored(vertex& exact) const {
+        // A point facing away fails the facing test whatever the lengths (min_facing is not
+        // negative): rejected on the sign alone, before the two square roots and divisions the
+        // test costs. About half the points of a closed surface.
+        if (glm::dot(exact.normal, orthographic_ ? glm::dvec3(0, 0, 1) : -exact.position) < 0) {
+            return false;
+        }
+        unit_normal(exact);
+        const glm::dvec3 to_eye =
+            orthographic_ ? glm::dvec3(0, 0, 1) : glm::normalize(-exact.position);
+        if (glm::dot(exact.normal, to_eye) < min_facing_) {
+            return false;
+        }
+        const glm::dvec4 clip = projection_ * glm::dvec4(exact.position, 1);
+        return !(clip.w <= 0 || std::abs(clip.x) > clip.w || std::abs(clip.y) > clip.w ||
+                 clip.z < 0 || clip.z > clip.w);
+    }
+
+    // The shaded sample `exact` at (u, w) of the cell against what the cell draws there.
+    void score_sample(vertex* const* corners, const vertex& exact, double u, double w,
+                      double area) {
+        const bool straddles = std::any_of(
+            corners, corners + 4, [&](const vertex* c) { return c->regime != exact.regime; });
+        if (straddles) {
+            score_straddling(corners, exact);
+            return;
+        }
+        const double weights[4] = {(1 - u) * (1 - w), u * (1 - w), (1 - u) * w, u * w};
+        glm::dvec3 drawn(0);
+        if (vertex_shading_) {
+            for (int k = 0; k < 4; ++k) {
+                drawn += weights[k] * corners[k]->colour;
+            }
+        } else {
+            glm::dvec3 p(0);
+            glm::dvec3 n(0);
+            for (int k = 0; k < 4; ++k) {
+                p += weights[k] * corners[k]->position;
+                n += weights[k] * corners[k]->normal;
+            }
+            drawn = shade(scene_, lights_, object_.surface, p, n);
+        }
+        const glm::dvec3 error = glm::abs(drawn - exact.colour);
+        worst_.smooth = std::max({worst_.smooth, error.r, error.g, error.b});
+        weighted_square_sum_ += area * glm::dot(error, error) / 3;
+        weight_sum_ += area;
+    }
+
+    // The height of the step Gouraud smears across a cell that straddles a discontinuity: at
+    // each corner on the lit side, what the terms that switch off across the cell contribute
+    // there.
+    void score_straddling(vertex* const* corners, const vertex& exact) {
+        for (int k = 0; k < 4; ++k) {
+            const vertex* c = corners[k];
+            const std::uint32_t switching = c->regime & ~exact.regime;
+            std::uint32_t differing = 0;
+            for (int m = 0; m < 4; ++m) {
+                differing |= c->regime & ~corners[m]->regime;
+            }
+            const std::uint32_t off = switching | differing;
+            if (off == 0) {
+                continue;
+            }
+            const glm::dvec3 step = glm::abs(
+                c->colour - shade(scene_, lights_, object_.surface, c->position, c->normal, off));
+            worst_.straddling = std::max({worst_.straddling, step.r, step.g, step.b});
+        }
+    }
+
+    const protocol::scene& scene_;
+    const protocol::object& object_;
+    const std::uint32_t slices_;
+    const std::uint32_t stacks_;
+    const glm::dmat4 view_;
+    const glm::dmat4 model_view_;
+    const glm::dmat3 normals_;
+    const std::vector<eye_light> lights_;
+    const glm::dmat4 projection_;
+    const bool orthographic_;
+    const bool vertex_shading_;
+    const double radius_px_;
+    const bool is_sphere_;
+    const protocol::torus* const torus_;
+    const protocol::teapot* const pot_;
+    const double sphere_radius_;
+    const std::vector<std::array<double, 2>> along_;
+    const std::vector<std::array<double, 2>> around_;
+    const std::vector<surface_point>* const teapot_table_;
+    const std::size_t table_side_;
+    double min_facing_ = 0;
+    double pixels_per_unit_ = 0;
+    std::size_t patch_ = 0;
+    std::vector<vertex> grid_;
+    grid_error worst_;
+    double weighted_square_sum_ = 0;
+    double weight_sum_ = 0;
+};
+
+grid_error sampled_error(const protocol::scene& scene, const protocol::object& object,
+                         std::uint32_t slices, std::uint32_t stacks) {
+    return grid_sampler(scene, object, slices, stacks).measure();
 }
 
 // What the predictor knows of one object, measured once: the error at a reference spacing
