@@ -41,7 +41,7 @@ add_executable(bench_png_bands png_bands.cpp)
 target_link_libraries(bench_png_bands PRIVATE halfway::renderer PkgConfig::OpenImageIO ZLIB::ZLIB)
 halfway_target_defaults(bench_png_bands)
 
-# Issue 11: fits the render cost model (renderer/render_cost.hpp) to measured renders and prints
+# Issue 11: fits the render cost model (renderer/prediction/render_cost.hpp) to measured renders and prints
 # its error (docs/performance.md, "Render cost model").
 add_executable(bench_cost_fit cost_fit.cpp)
 target_link_libraries(bench_cost_fit PRIVATE halfway::renderer)

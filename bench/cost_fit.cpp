@@ -1,4 +1,4 @@
-// Issue 11: fits the render cost model (renderer/render_cost.hpp) to this renderer. Renders a
+// Issue 11: fits the render cost model (renderer/prediction/render_cost.hpp) to this renderer. Renders a
 // designed set of scenes that moves one feature at a time away from the default scene (image
 // size 64 ... 8192, samples 1 ... 8, triangles up to 2M, 1 ... 1024 objects, explicit meshes
 // smooth and flat, 0 ... 16 lights, vertex and fragment shading, both lighting models, every

@@ -19,7 +19,7 @@ target_include_directories(protocol_test PRIVATE ${PROJECT_SOURCE_DIR}/protocol/
 # The render cost model; S1-S4 come from the benchmarks' definitions (bench/standard_scenes.hpp).
 halfway_add_gtest(render_cost_test TIER unit SOURCES render_cost_test.cpp LIBS halfway::renderer)
 target_include_directories(render_cost_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)
-# renderer/draw_rules.hpp: the face-culling and depth rules, on the meshes build_mesh makes; no GL.
+# renderer/geometry/draw_rules.hpp: the face-culling and depth rules, on the meshes build_mesh makes; no GL.
 halfway_add_gtest(draw_rules_test TIER unit SOURCES draw_rules_test.cpp LIBS halfway::renderer)
 # The PNG writer (renderer/src/encoding/png_writer.hpp) and renderer::encode's PNG against
 # tests/support's independent decoder and OpenImageIO's; no GL.

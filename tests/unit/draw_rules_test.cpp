@@ -1,4 +1,4 @@
-// renderer/draw_rules.hpp: which shapes are closed and outward-wound (checked on the meshes
+// renderer/geometry/draw_rules.hpp: which shapes are closed and outward-wound (checked on the meshes
 // build_mesh makes, edge by edge), when an object's back faces are culled and with which
 // winding, and when a scene needs no depth test. No GL: scene_renderer_test checks the pixels.
 

@@ -17,7 +17,7 @@ struct mesh_size {
 
 // The most "auto" may choose, before max_tessellation: 1024 slices, 512 stacks. This is the
 // documented upper bound (docs/scene.md) that every limit is checked against; the renderer's
-// choice (renderer/auto_tessellation.hpp) never goes past most_auto_may_choose().
+// choice (renderer/prediction/auto_tessellation.hpp) never goes past most_auto_may_choose().
 inline constexpr std::uint32_t auto_slices_bound = 1024;
 inline constexpr std::uint32_t auto_stacks_bound = 512;
 

@@ -75,7 +75,7 @@ struct material {
 // Primitives: parameters and their defaults are documented in docs/scene.md.
 
 // "slices" / "stacks": "auto" on a sphere or a torus. The count is the renderer's to choose
-// (renderer/auto_tessellation.hpp): the cheapest its error predictor expects to keep the
+// (renderer/prediction/auto_tessellation.hpp): the cheapest its error predictor expects to keep the
 // object's worst shading error within `max_error` 8-bit levels for the scene, and never more
 // than most_auto_may_choose() (mesh_size.hpp) allows, the worst case every limit was checked
 // against. That worst case depends on the max_tessellation the scene was parsed under, so the

@@ -46,7 +46,7 @@ struct render_options {
     // depth-tested ones that tests/pixel_identity holds.
     bool cull_back_faces = false;
     // Every object drawn with the depth test on and no face culled, whatever the scene: the
-    // reference that the work renderer/draw_rules.hpp leaves out is checked against; the
+    // reference that the work renderer/geometry/draw_rules.hpp leaves out is checked against; the
     // product never sets it.
     bool full_pipeline = false;
     // CPU work of the caller's to run while the frame rasterises: called once, on this thread,

@@ -27,7 +27,7 @@ struct server_config {
     // of connections, while scenes of a few KB never meet it.
     std::uint64_t max_inflight_body_bytes = 256ull << 20;
     // Admission (docs/daemon.md): a scene predicted to cost more than this many milliseconds of
-    // one worker (renderer/render_cost.hpp) is refused with 422 too_costly.
+    // one worker (renderer/prediction/render_cost.hpp) is refused with 422 too_costly.
     double max_render_cost_ms = 2000;
     // The queue's bounds beyond its job count: the predicted work waiting (two workers' full
     // default deadline: work past it would miss its deadline anyway) and the request bytes of
