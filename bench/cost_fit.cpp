@@ -1,6 +1,6 @@
-// Issue 11: fits the render cost model (renderer/prediction/render_cost.hpp) to this renderer. Renders a
-// designed set of scenes that moves one feature at a time away from the default scene (image
-// size 64 ... 8192, samples 1 ... 8, triangles up to 2M, 1 ... 1024 objects, explicit meshes
+// Issue 11: fits the render cost model (renderer/prediction/render_cost.hpp) to this renderer.
+// Renders a designed set of scenes that moves one feature at a time away from the default scene
+// (image size 64 ... 8192, samples 1 ... 8, triangles up to 2M, 1 ... 1024 objects, explicit meshes
 // smooth and flat, 0 ... 16 lights, vertex and fragment shading, both lighting models, every
 // format and preset, translucency) plus a few scenes that push several at once and the
 // standard scenes S1-S4, times render + read-back + encode on one renderer, fits the model's

@@ -86,8 +86,8 @@ constexpr std::array table{
                     "The renderer could not produce the image; detail has its reason.",
                     "Retry once; if it fails again, report it with the scene and the "
                     "X-Request-Id, since a valid scene is meant to render."},
-    // The scene is valid but its predicted render cost (renderer/prediction/render_cost.hpp) is past
-    // halfwayd's --max-render-cost: 422, the request is understood and refused as it stands.
+    // The scene is valid but its predicted render cost (renderer/prediction/render_cost.hpp) is
+    // past halfwayd's --max-render-cost: 422, the request is understood and refused as it stands.
     error_code_info{error_code::too_costly, "too_costly", "Too costly", 422,
                     "The scene is valid but predicted to cost more than --max-render-cost-ms of "
                     "one worker; detail has the estimate and the limit.",

@@ -780,8 +780,8 @@ TEST_F(StoppedRender, SmallObjectsAreOneCallEvenWithAPredicate) {
 
 } // namespace
 
-// renderer/geometry/draw_rules.hpp leaves out back faces and the depth test where they cannot change a
-// pixel. By default (no culling; the depth test left out only for translucent-only scenes)
+// renderer/geometry/draw_rules.hpp leaves out back faces and the depth test where they cannot
+// change a pixel. By default (no culling; the depth test left out only for translucent-only scenes)
 // every 8-bit and float sample is the same as with every face drawn and the depth test on
 // (render_options::full_pipeline), which also draws without the scissor to the objects' window
 // bounds. With cull_back_faces, where the rules must not apply

@@ -1,5 +1,5 @@
-// renderer/geometry/draw_rules.hpp: which shapes are closed and outward-wound (checked on the meshes
-// build_mesh makes, edge by edge), when an object's back faces are culled and with which
+// renderer/geometry/draw_rules.hpp: which shapes are closed and outward-wound (checked on the
+// meshes build_mesh makes, edge by edge), when an object's back faces are culled and with which
 // winding, and when a scene needs no depth test. No GL: scene_renderer_test checks the pixels.
 
 #include <halfway/protocol/parse.hpp>

@@ -1,5 +1,5 @@
-// The render cost model (renderer/prediction/render_cost.hpp): the estimate follows every feature the
-// renderer's work grows with, stays finite on any scene, refuses the tiny scenes that buy
+// The render cost model (renderer/prediction/render_cost.hpp): the estimate follows every feature
+// the renderer's work grows with, stays finite on any scene, refuses the tiny scenes that buy
 // seconds of a worker under the default limits, and admits the default and standard scenes.
 // No GL and no timing: the coefficients are bench/cost_fit.cpp's.
 

@@ -56,7 +56,8 @@ public:
     mesh_library uploaded_meshes;
     // Identical /v1/render scenes in flight at once, rendered once; thread-safe.
     render_flights flights;
-    // What admission predicts a scene costs (renderer/prediction/render_cost.hpp): the fitted defaults.
+    // What admission predicts a scene costs (renderer/prediction/render_cost.hpp): the fitted
+    // defaults.
     const renderer::render_cost_model cost_model;
     job_queue queue;
     worker_pool workers;
