@@ -325,22 +325,17 @@ bool is_placeholder(const aiMaterial& material) {
     return std::string_view(material.GetName().C_Str()) == AI_DEFAULT_MATERIAL_NAME;
 }
 
-import_result convert(const aiScene& scene, const import_options& options, const std::string& ext) {
-    if (scene.mRootNode == nullptr) {
-        throw import_error("the model has no node hierarchy");
-    }
-    const auto placed = place_meshes(scene, options.max_objects);
-    std::map<unsigned, mesh_json> meshes;
-    for (const auto& object : placed) {
-        if (meshes.count(object.mesh_index) == 0) {
-            meshes.emplace(object.mesh_index, convert_mesh(*scene.mMeshes[object.mesh_index],
-                                                           options.max_face_vertices));
-        }
-    }
-
-    glm::dvec3 low(std::numeric_limits<double>::infinity());
-    glm::dvec3 high(-std::numeric_limits<double>::infinity());
+// The placed objects' box in world space and their triangles, holding every node transform
+// to being finite and affine and the box to being drawable and finite.
+struct placed_extent {
+    glm::dvec3 low{std::numeric_limits<double>::infinity()};
+    glm::dvec3 high{-std::numeric_limits<double>::infinity()};
     std::uint64_t triangles = 0;
+};
+
+placed_extent extent_of(const std::vector<placed_object>& placed,
+                        const std::map<unsigned, mesh_json>& meshes) {
+    placed_extent extent;
     for (const auto& object : placed) {
         if (!is_finite(object.world)) {
             throw import_error("node '" + object.node_name +
@@ -354,39 +349,48 @@ import_result convert(const aiScene& scene, const import_options& options, const
         if (mesh.triangles == 0) {
             continue;
         }
-        triangles += mesh.triangles;
+        extent.triangles += mesh.triangles;
         for (const auto& p : mesh.points) {
             const glm::dvec3 q(object.world * glm::dvec4(p, 1));
-            low = glm::min(low, q);
-            high = glm::max(high, q);
+            extent.low = glm::min(extent.low, q);
+            extent.high = glm::max(extent.high, q);
         }
     }
-    if (triangles == 0) {
+    if (extent.triangles == 0) {
         throw import_error("the model has no faces to draw (points and lines are not drawn)");
     }
-    if (!std::isfinite(high.x - low.x) || !std::isfinite(high.y - low.y) ||
-        !std::isfinite(high.z - low.z)) {
+    const glm::dvec3 size = extent.high - extent.low;
+    if (!std::isfinite(size.x) || !std::isfinite(size.y) || !std::isfinite(size.z)) {
         throw import_error("the model's extent overflows a double");
     }
+    return extent;
+}
 
-    glm::dmat4 root(1.0);
-    if (options.scale_to_unit) {
-        const glm::dvec3 size = high - low;
-        const double extent = std::max({size.x, size.y, size.z});
-        if (!(extent > 0)) {
-            throw import_error("the model has no extent to scale to a unit");
-        }
-        const glm::dvec3 centre = (low + high) / 2.0;
-        root = glm::scale(glm::dmat4(1.0), glm::dvec3(1 / extent)) *
-               glm::translate(glm::dmat4(1.0), -centre);
-        low = (low - centre) / extent;
-        high = (high - centre) / extent;
+// The transform that centres the box on the origin and scales its largest side to 1 (the box
+// follows), or the identity when the options do not ask for it.
+glm::dmat4 unit_transform(const import_options& options, placed_extent& extent) {
+    if (!options.scale_to_unit) {
+        return glm::dmat4(1.0);
     }
+    const glm::dvec3 size = extent.high - extent.low;
+    const double largest = std::max({size.x, size.y, size.z});
+    if (!(largest > 0)) {
+        throw import_error("the model has no extent to scale to a unit");
+    }
+    const glm::dvec3 centre = (extent.low + extent.high) / 2.0;
+    extent.low = (extent.low - centre) / largest;
+    extent.high = (extent.high - centre) / largest;
+    return glm::scale(glm::dmat4(1.0), glm::dvec3(1 / largest)) *
+           glm::translate(glm::dmat4(1.0), -centre);
+}
 
-    const auto names = material_names(scene);
-    json materials = json::object();
+// The scene's objects, each with its mesh, its material's name where the file has materials,
+// and its transform under `root`; the materials they use go into `used_materials`.
+json objects_json(const aiScene& scene, const std::vector<placed_object>& placed,
+                  const std::map<unsigned, mesh_json>& meshes, const glm::dmat4& root,
+                  const std::string& ext, const std::map<unsigned, std::string>& names,
+                  std::set<unsigned>& used_materials) {
     json objects = json::array();
-    std::set<unsigned> used_materials;
     for (const auto& object : placed) {
         const auto& mesh = meshes.at(object.mesh_index);
         if (mesh.triangles == 0) {
@@ -409,40 +413,64 @@ import_result convert(const aiScene& scene, const import_options& options, const
         }
         objects.push_back(std::move(entry));
     }
+    return objects;
+}
+
+// A camera that frames the box and a light that follows it: the bounding sphere of the box
+// seen from in front, a little right and above, at the distance where a 45-degree view cone
+// just holds it (with 5% to spare).
+void add_frame(json& out, const placed_extent& extent) {
+    const glm::dvec3 centre = (extent.low + extent.high) / 2.0;
+    const double radius = std::max(glm::length(extent.high - extent.low) / 2, 1e-9);
+    const double fovy = 45;
+    const double distance = 1.05 * radius / std::sin(glm::radians(fovy / 2));
+    const glm::dvec3 eye = centre + distance * glm::normalize(glm::dvec3(0.6, 0.45, 1.0));
+    out["camera"] = {{"eye", {eye.x, eye.y, eye.z}},
+                     {"at", {centre.x, centre.y, centre.z}},
+                     {"up", {0, 1, 0}},
+                     {"fovy", fovy},
+                     {"near", (distance - radius) / 2},
+                     {"far", 2 * (distance + radius)}};
+    // Directional, in eye coordinates: it keeps lighting the side the camera sees.
+    out["lights"] = json::array({{{"position", {0.4, 0.6, 1, 0}},
+                                  {"frame", "eye"},
+                                  {"ambient", {0.2, 0.2, 0.2}},
+                                  {"diffuse", {1, 1, 1}},
+                                  {"specular", {1, 1, 1}}}});
+}
+
+import_result convert(const aiScene& scene, const import_options& options, const std::string& ext) {
+    if (scene.mRootNode == nullptr) {
+        throw import_error("the model has no node hierarchy");
+    }
+    const auto placed = place_meshes(scene, options.max_objects);
+    std::map<unsigned, mesh_json> meshes;
+    for (const auto& object : placed) {
+        if (meshes.count(object.mesh_index) == 0) {
+            meshes.emplace(object.mesh_index, convert_mesh(*scene.mMeshes[object.mesh_index],
+                                                           options.max_face_vertices));
+        }
+    }
+    placed_extent extent = extent_of(placed, meshes);
+    const glm::dmat4 root = unit_transform(options, extent);
+    const auto names = material_names(scene);
+    std::set<unsigned> used_materials;
+    json out;
+    out["objects"] = objects_json(scene, placed, meshes, root, ext, names, used_materials);
+    json materials = json::object();
     for (const unsigned index : used_materials) {
         const aiMaterial& material = *scene.mMaterials[index];
         materials[names.at(index)] = is_metallic_roughness(material)
                                          ? metallic_roughness_material(material)
                                          : classic_material(material);
     }
-
-    json out;
-    out["objects"] = std::move(objects);
     if (!materials.empty()) {
         out["materials"] = materials;
     }
     if (options.frame) {
-        // The bounding sphere of the box seen from in front, a little right and above, at the
-        // distance where a 45-degree view cone just holds it (with 5% to spare).
-        const glm::dvec3 centre = (low + high) / 2.0;
-        const double radius = std::max(glm::length(high - low) / 2, 1e-9);
-        const double fovy = 45;
-        const double distance = 1.05 * radius / std::sin(glm::radians(fovy / 2));
-        const glm::dvec3 eye = centre + distance * glm::normalize(glm::dvec3(0.6, 0.45, 1.0));
-        out["camera"] = {{"eye", {eye.x, eye.y, eye.z}},
-                         {"at", {centre.x, centre.y, centre.z}},
-                         {"up", {0, 1, 0}},
-                         {"fovy", fovy},
-                         {"near", (distance - radius) / 2},
-                         {"far", 2 * (distance + radius)}};
-        // Directional, in eye coordinates: it keeps lighting the side the camera sees.
-        out["lights"] = json::array({{{"position", {0.4, 0.6, 1, 0}},
-                                      {"frame", "eye"},
-                                      {"ambient", {0.2, 0.2, 0.2}},
-                                      {"diffuse", {1, 1, 1}},
-                                      {"specular", {1, 1, 1}}}});
+        add_frame(out, extent);
     }
-    const import_summary summary{out["objects"].size(), triangles, used_materials.size()};
+    const import_summary summary{out["objects"].size(), extent.triangles, used_materials.size()};
     return {std::move(out), summary};
 }
 
@@ -517,30 +545,18 @@ glm::dmat4 object_transform(const json& object) {
     return m;
 }
 
-} // namespace
-
-mesh_import_result merge_into_one_mesh(const json& scene) {
-    const json& objects = scene.at("objects");
+// The one mesh objects merge into, built object by object.
+struct merged_mesh {
     bool all_have_normals = true;
     bool all_triangles = true;
-    for (const json& object : objects) {
-        const json& mesh = object.at("mesh");
-        all_have_normals = all_have_normals && mesh.contains("normals");
-        all_triangles = all_triangles && mesh.contains("triangles");
-    }
-    mesh_import_result out;
     json positions = json::array();
     json normals = json::array();
     json indices = json::array(); // flat triangles, or one array per face
-    std::uint64_t base = 0;
-    for (const json& object : objects) {
-        const json& mesh = object.at("mesh");
-        const glm::dmat4 model = object_transform(object);
-        const bool identity = model == glm::dmat4(1.0);
-        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(model)));
-        const bool mirrored = glm::determinant(glm::dmat3(model)) < 0;
-        const json& points = mesh.at("positions");
-        const std::uint64_t count = points.size() / 3;
+    std::uint64_t base = 0;       // the first vertex of the object being added
+    std::uint64_t triangles = 0;
+
+    // The object's positions placed by its transform.
+    void add_positions(const json& points, const glm::dmat4& model, bool identity) {
         for (std::size_t i = 0; i + 2 < points.size(); i += 3) {
             if (identity) {
                 positions.insert(positions.end(), points.begin() + std::ptrdiff_t(i),
@@ -557,63 +573,97 @@ mesh_import_result merge_into_one_mesh(const json& scene) {
             positions.push_back(number_json(p.y));
             positions.push_back(number_json(p.z));
         }
-        if (all_have_normals) {
-            const json& given = mesh.at("normals");
-            for (std::size_t i = 0; i + 2 < given.size() && all_have_normals; i += 3) {
-                if (identity) {
-                    normals.insert(normals.end(), given.begin() + std::ptrdiff_t(i),
-                                   given.begin() + std::ptrdiff_t(i + 3));
-                    continue;
-                }
-                const glm::dvec3 n =
-                    normal_matrix * glm::dvec3(given[i].get<double>(), given[i + 1].get<double>(),
-                                               given[i + 2].get<double>());
-                const double length = glm::length(n);
-                // A singular transform flattens the normals away: the renderer's own
-                // smooth normals for the whole mesh then.
-                all_have_normals = std::isfinite(length) && length > 0;
-                normals.push_back(number_json(n.x / length));
-                normals.push_back(number_json(n.y / length));
-                normals.push_back(number_json(n.z / length));
+    }
+
+    // The object's normals turned by its transform's normal matrix, while every object so far
+    // has kept usable normals.
+    void add_normals(const json& given, const glm::dmat4& model, bool identity) {
+        const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(model)));
+        for (std::size_t i = 0; i + 2 < given.size() && all_have_normals; i += 3) {
+            if (identity) {
+                normals.insert(normals.end(), given.begin() + std::ptrdiff_t(i),
+                               given.begin() + std::ptrdiff_t(i + 3));
+                continue;
             }
+            const glm::dvec3 n =
+                normal_matrix * glm::dvec3(given[i].get<double>(), given[i + 1].get<double>(),
+                                           given[i + 2].get<double>());
+            const double length = glm::length(n);
+            // A singular transform flattens the normals away: the renderer's own smooth
+            // normals for the whole mesh then.
+            all_have_normals = std::isfinite(length) && length > 0;
+            normals.push_back(number_json(n.x / length));
+            normals.push_back(number_json(n.y / length));
+            normals.push_back(number_json(n.z / length));
         }
-        auto add_face = [&](std::vector<std::uint64_t> face) {
-            if (mirrored) {
-                std::reverse(face.begin(), face.end());
+    }
+
+    // One face of the object, its corners already offset by `base`; a mirroring transform
+    // reverses its winding so that it still faces out.
+    void add_face(std::vector<std::uint64_t> face, bool mirrored) {
+        if (mirrored) {
+            std::reverse(face.begin(), face.end());
+        }
+        triangles += face.size() - 2;
+        if (all_triangles) {
+            for (const std::uint64_t corner : face) {
+                indices.push_back(corner);
             }
-            out.triangles += face.size() - 2;
-            if (all_triangles) {
-                for (const std::uint64_t corner : face) {
-                    indices.push_back(corner);
-                }
-            } else {
-                indices.push_back(std::move(face));
-            }
-        };
+        } else {
+            indices.push_back(std::move(face));
+        }
+    }
+
+    void add_faces(const json& mesh, bool mirrored) {
         if (const auto flat = mesh.find("triangles"); flat != mesh.end()) {
             for (std::size_t i = 0; i + 2 < flat->size(); i += 3) {
                 add_face({base + (*flat)[i].get<std::uint64_t>(),
                           base + (*flat)[i + 1].get<std::uint64_t>(),
-                          base + (*flat)[i + 2].get<std::uint64_t>()});
+                          base + (*flat)[i + 2].get<std::uint64_t>()},
+                         mirrored);
             }
-        } else {
-            for (const json& face : mesh.at("faces")) {
-                std::vector<std::uint64_t> corners;
-                corners.reserve(face.size());
-                for (const json& index : face) {
-                    corners.push_back(base + index.get<std::uint64_t>());
-                }
-                add_face(std::move(corners));
-            }
+            return;
         }
-        base += count;
+        for (const json& face : mesh.at("faces")) {
+            std::vector<std::uint64_t> corners;
+            corners.reserve(face.size());
+            for (const json& index : face) {
+                corners.push_back(base + index.get<std::uint64_t>());
+            }
+            add_face(std::move(corners), mirrored);
+        }
+    }
+};
+
+} // namespace
+
+mesh_import_result merge_into_one_mesh(const json& scene) {
+    const json& objects = scene.at("objects");
+    merged_mesh merged;
+    for (const json& object : objects) {
+        const json& mesh = object.at("mesh");
+        merged.all_have_normals = merged.all_have_normals && mesh.contains("normals");
+        merged.all_triangles = merged.all_triangles && mesh.contains("triangles");
+    }
+    mesh_import_result out;
+    for (const json& object : objects) {
+        const json& mesh = object.at("mesh");
+        const glm::dmat4 model = object_transform(object);
+        const bool identity = model == glm::dmat4(1.0);
+        merged.add_positions(mesh.at("positions"), model, identity);
+        if (merged.all_have_normals) {
+            merged.add_normals(mesh.at("normals"), model, identity);
+        }
+        merged.add_faces(mesh, glm::determinant(glm::dmat3(model)) < 0);
+        merged.base += mesh.at("positions").size() / 3;
         ++out.objects;
     }
-    out.vertices = base;
-    out.mesh["positions"] = std::move(positions);
-    out.mesh[all_triangles ? "triangles" : "faces"] = std::move(indices);
-    if (all_have_normals) {
-        out.mesh["normals"] = std::move(normals);
+    out.vertices = merged.base;
+    out.triangles = merged.triangles;
+    out.mesh["positions"] = std::move(merged.positions);
+    out.mesh[merged.all_triangles ? "triangles" : "faces"] = std::move(merged.indices);
+    if (merged.all_have_normals) {
+        out.mesh["normals"] = std::move(merged.normals);
     }
     return out;
 }
