@@ -399,7 +399,8 @@ int render_on_server(const halfway::server::http_url& server, std::chrono::milli
     return 0;
 }
 
-int render(const std::vector<std::string>& args) {
+// What `halfway render` was asked to do.
+struct render_request {
     protocol::limits bounds;
     bool limits_set = false;
     std::vector<std::string> sources;
@@ -410,25 +411,31 @@ int render(const std::vector<std::string>& args) {
     bool verbose = false;
     bool device_set = false;
     renderer::context_options context = renderer::context_options_from_environment();
+};
+
+// `halfway render`'s arguments into `request`; an exit status when they end the command
+// (--help, or a usage error already reported), nullopt when it goes on.
+std::optional<int> read_render_arguments(const std::vector<std::string>& args,
+                                         render_request& request) {
     for (std::size_t i = 0; i < args.size(); ++i) {
         const std::string& arg = args[i];
         const bool has_value = i + 1 < args.size();
         if ((arg == "-o" || arg == "--output") && has_value) {
-            output_path = args[++i];
+            request.output_path = args[++i];
         } else if (arg == "--format" && has_value) {
-            format = renderer::format_from_name(args[++i]);
-            if (!format) {
+            request.format = renderer::format_from_name(args[++i]);
+            if (!request.format) {
                 std::cerr << "halfway render: unknown format '" << args[i]
                           << "' (png, exr, tiff, jpeg or webp)\n";
                 return exit_usage;
             }
         } else if (arg == "--egl-device" && has_value) {
-            context.device = args[++i];
-            device_set = true;
+            request.context.device = args[++i];
+            request.device_set = true;
         } else if (arg == "--server" && has_value) {
             std::string error;
-            server = halfway::server::parse_http_url(args[++i], error);
-            if (!server) {
+            request.server = halfway::server::parse_http_url(args[++i], error);
+            if (!request.server) {
                 std::cerr << "halfway render: --server " << args[i] << ": " << error << "\n";
                 return exit_usage;
             }
@@ -443,43 +450,52 @@ int render(const std::vector<std::string>& args) {
                           << "' is not a number >= 1\n";
                 return exit_usage;
             }
-            server_timeout = std::chrono::milliseconds(ms);
+            request.server_timeout = std::chrono::milliseconds(ms);
         } else if (arg == "--verbose" || arg == "-v") {
-            verbose = true;
+            request.verbose = true;
         } else if (arg == "--help" || arg == "-h") {
             print_usage(std::cout);
             return 0;
         } else if (arg == "--default" || arg == "-" || arg.rfind("--", 0) != 0) {
-            sources.push_back(arg);
-        } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
+            request.sources.push_back(arg);
+        } else if (const std::string error = apply_limit_flag(arg, request.bounds);
+                   !error.empty()) {
             std::cerr << "halfway render: " << error << "\n";
             print_usage(std::cerr);
             return exit_usage;
         } else {
-            limits_set = true;
+            request.limits_set = true;
         }
     }
-    if (!output_path) {
+    if (!request.output_path) {
         std::cerr << "halfway render: -o OUT is required ('-' for standard output)\n";
         return exit_usage;
     }
-    if (server && (limits_set || device_set)) {
+    if (request.server && (request.limits_set || request.device_set)) {
         std::cerr << "halfway render: with --server the daemon's limits and GPU apply: "
                      "--LIMIT=N and --egl-device are for rendering here\n";
         return exit_usage;
     }
-    if (sources.empty()) {
-        sources.emplace_back("-");
+    return std::nullopt;
+}
+
+int render(const std::vector<std::string>& args) {
+    render_request request;
+    if (const auto ended = read_render_arguments(args, request)) {
+        return *ended;
     }
-    if (!format) {
-        format = format_of_path(*output_path).value_or(renderer::image_format::png);
+    if (request.sources.empty()) {
+        request.sources.emplace_back("-");
     }
+    const renderer::image_format format = request.format.value_or(
+        format_of_path(*request.output_path).value_or(renderer::image_format::png));
     std::vector<render_item> items;
-    if (const auto error = plan_outputs(sources, *output_path, *format, items); !error.empty()) {
+    if (const auto error = plan_outputs(request.sources, *request.output_path, format, items);
+        !error.empty()) {
         std::cerr << "halfway render: " << error << "\n";
         return exit_usage;
     }
-    local_renderer here(bounds, context, verbose);
+    local_renderer here(request.bounds, request.context, request.verbose);
     int status = 0;
     for (const auto& item : items) {
         const input scene_input = load(item.source);
@@ -492,9 +508,10 @@ int render(const std::vector<std::string>& args) {
                 std::cerr << "halfway render: " << scene_input.name << " -> " << item.output_path
                           << "\n";
             }
-            outcome = server ? render_on_server(*server, server_timeout, item, *scene_input.text,
-                                                *format, verbose)
-                             : here.render(item, *scene_input.text, *format);
+            outcome = request.server
+                          ? render_on_server(*request.server, request.server_timeout, item,
+                                             *scene_input.text, format, request.verbose)
+                          : here.render(item, *scene_input.text, format);
         }
         status = std::max(status, outcome);
         // Without a GL context nothing else can render here either.
@@ -524,12 +541,19 @@ std::optional<std::uint64_t> count_option(const std::vector<std::string>& args, 
     return value;
 }
 
-int import_model(const std::vector<std::string>& args) {
+// What `halfway import` was asked to do.
+struct import_request {
     protocol::limits bounds;
     halfway::importer::import_options options;
     halfway::importer::isolation_bounds isolation;
     std::string output = "-";
     std::vector<std::string> models;
+};
+
+// `halfway import`'s arguments into `request`; an exit status when they end the command
+// (--help, or a usage error already reported), nullopt when it goes on.
+std::optional<int> read_import_arguments(const std::vector<std::string>& args,
+                                         import_request& request) {
     for (std::size_t i = 0; i < args.size(); ++i) {
         const std::string& arg = args[i];
         auto is_option = [&](const std::string& name) {
@@ -539,50 +563,71 @@ int import_model(const std::vector<std::string>& args) {
             print_usage(std::cout);
             return 0;
         } else if (arg == "-o" && i + 1 < args.size()) {
-            output = args[++i];
+            request.output = args[++i];
         } else if (arg == "--frame") {
-            options.frame = true;
+            request.options.frame = true;
         } else if (arg == "--scale-to-unit") {
-            options.scale_to_unit = true;
+            request.options.scale_to_unit = true;
         } else if (is_option("--max-memory-mb")) {
             const auto value = count_option(args, i, "--max-memory-mb", 0);
             if (!value) {
                 return exit_usage;
             }
-            isolation.max_memory_mib = *value;
+            request.isolation.max_memory_mib = *value;
         } else if (is_option("--max-cpu-seconds")) {
             const auto value = count_option(args, i, "--max-cpu-seconds", 1);
             if (!value) {
                 return exit_usage;
             }
-            isolation.max_cpu_seconds = *value;
+            request.isolation.max_cpu_seconds = *value;
         } else if (arg == "-" || arg.rfind("-", 0) != 0) {
-            models.push_back(arg);
-        } else if (const std::string error = apply_limit_flag(arg, bounds); !error.empty()) {
+            request.models.push_back(arg);
+        } else if (const std::string error = apply_limit_flag(arg, request.bounds);
+                   !error.empty()) {
             std::cerr << "halfway import: " << error << "\n";
             print_usage(std::cerr);
             return exit_usage;
         }
     }
-    if (models.size() != 1 || models[0] == "-") {
+    if (request.models.size() != 1 || request.models[0] == "-") {
         std::cerr << "halfway import: give exactly one model file (its extension names the "
                      "format)\n";
         return exit_usage;
     }
-    const std::string& model = models[0];
+    return std::nullopt;
+}
+
+// The scene text to `output` ("-": standard output), with a final newline.
+bool write_scene_text(const std::string& output, const std::string& text) {
+    if (output == "-") {
+        std::cout << text << "\n";
+        return true;
+    }
+    std::ofstream file(output, std::ios::binary | std::ios::trunc);
+    file << text << "\n";
+    return static_cast<bool>(file.flush());
+}
+
+int import_model(const std::vector<std::string>& args) {
+    import_request request;
+    if (const auto ended = read_import_arguments(args, request)) {
+        return *ended;
+    }
+    const std::string& model = request.models[0];
     if (!std::ifstream(model, std::ios::binary)) {
         std::cerr << "halfway import: cannot read " << model << "\n";
         return exit_usage;
     }
-    options.max_face_vertices = bounds.max_face_vertices;
-    options.max_objects = bounds.max_objects;
-    const auto imported = halfway::importer::import_isolated(model, options, isolation);
+    request.options.max_face_vertices = request.bounds.max_face_vertices;
+    request.options.max_objects = request.bounds.max_objects;
+    const auto imported =
+        halfway::importer::import_isolated(model, request.options, request.isolation);
     if (!imported.ok) {
         std::cerr << "halfway import: " << model << ": " << imported.error << "\n";
         return exit_invalid;
     }
     // The scene is the project's own parser's to judge, under the limits it will be used with.
-    const auto parsed = protocol::parse_scene(imported.scene_text, bounds);
+    const auto parsed = protocol::parse_scene(imported.scene_text, request.bounds);
     if (!parsed.value) {
         std::cerr << "halfway import: " << model
                   << ": the scene it makes is not valid under these limits (--LIMIT=N raises "
@@ -592,15 +637,9 @@ int import_model(const std::vector<std::string>& args) {
                   << "\n";
         return exit_invalid;
     }
-    if (output == "-") {
-        std::cout << imported.scene_text << "\n";
-    } else {
-        std::ofstream file(output, std::ios::binary | std::ios::trunc);
-        file << imported.scene_text << "\n";
-        if (!file.flush()) {
-            std::cerr << "halfway import: cannot write " << output << "\n";
-            return exit_usage;
-        }
+    if (!write_scene_text(request.output, imported.scene_text)) {
+        std::cerr << "halfway import: cannot write " << request.output << "\n";
+        return exit_usage;
     }
     std::cerr << "halfway import: " << model << ": " << imported.summary.objects << " objects, "
               << imported.summary.triangles << " triangles, " << imported.summary.materials

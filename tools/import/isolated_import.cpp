@@ -73,6 +73,77 @@ void write_all(int fd, std::string_view bytes) {
     _exit(0);
 }
 
+// Reads the child's answer from `fd` until it closes it, or waiting fails; true when the
+// deadline came first.
+bool read_until_closed(int fd, std::chrono::steady_clock::time_point deadline,
+                       std::string& received) {
+    char buffer[1 << 16];
+    for (;;) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                              deadline - std::chrono::steady_clock::now())
+                              .count();
+        if (left <= 0) {
+            return true;
+        }
+        pollfd watch{fd, POLLIN, 0};
+        const int ready = poll(&watch, 1, static_cast<int>(left));
+        if (ready < 0 && errno == EINTR) {
+            continue;
+        }
+        if (ready <= 0) {
+            return ready == 0;
+        }
+        const ssize_t n = read(fd, buffer, sizeof buffer);
+        if (n < 0 && errno == EINTR) {
+            continue;
+        }
+        if (n <= 0) {
+            return false;
+        }
+        received.append(buffer, static_cast<std::size_t>(n));
+    }
+}
+
+// The result of a child that ended with wait `status` after sending `received`: "+OBJECTS
+// TRIANGLES MATERIALS\nSCENE" on success, "-REASON" on a refusal.
+void judge(const isolation_bounds& bounds, bool timed_out, int status, const std::string& received,
+           isolated_result& out) {
+    const std::string seconds = std::to_string(bounds.max_cpu_seconds);
+    if (timed_out) {
+        out.error = "the importer took longer than " + std::to_string(wall_limit(bounds).count()) +
+                    " s of wall-clock time (4 x --max-cpu-seconds=" + seconds +
+                    " + 10 s) and was stopped";
+    } else if (WIFSIGNALED(status)) {
+        const int signal = WTERMSIG(status);
+        if (signal == SIGXCPU || signal == SIGKILL) {
+            out.error = "the importer used more than --max-cpu-seconds=" + seconds +
+                        " of CPU time and was stopped";
+        } else {
+            out.error = std::string("the importer crashed reading the file (") + strsignal(signal) +
+                        "); the file is malformed";
+        }
+    } else if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || received.empty()) {
+        out.error = "the importer failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
+    } else if (received[0] == '-') {
+        out.error = received.substr(1);
+    } else {
+        const auto newline = received.find('\n');
+        if (received[0] != '+' || newline == std::string::npos) {
+            out.error = "the importer's answer is malformed";
+            return;
+        }
+        const std::string counts = received.substr(1, newline - 1);
+        unsigned long long objects = 0, triangles = 0, materials = 0;
+        if (std::sscanf(counts.c_str(), "%llu %llu %llu", &objects, &triangles, &materials) != 3) {
+            out.error = "the importer's answer is malformed";
+            return;
+        }
+        out.summary = {objects, triangles, materials};
+        out.scene_text = received.substr(newline + 1);
+        out.ok = true;
+    }
+}
+
 } // namespace
 
 std::chrono::seconds wall_limit(const isolation_bounds& bounds) {
@@ -102,34 +173,7 @@ isolated_result import_isolated(const std::string& path, const import_options& o
 
     const auto deadline = std::chrono::steady_clock::now() + wall_limit(bounds);
     std::string received;
-    bool timed_out = false;
-    char buffer[1 << 16];
-    for (;;) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                              deadline - std::chrono::steady_clock::now())
-                              .count();
-        if (left <= 0) {
-            timed_out = true;
-            break;
-        }
-        pollfd watch{channel[0], POLLIN, 0};
-        const int ready = poll(&watch, 1, static_cast<int>(left));
-        if (ready < 0 && errno == EINTR) {
-            continue;
-        }
-        if (ready <= 0) {
-            timed_out = ready == 0;
-            break;
-        }
-        const ssize_t n = read(channel[0], buffer, sizeof buffer);
-        if (n < 0 && errno == EINTR) {
-            continue;
-        }
-        if (n <= 0) {
-            break;
-        }
-        received.append(buffer, static_cast<std::size_t>(n));
-    }
+    const bool timed_out = read_until_closed(channel[0], deadline, received);
     close(channel[0]);
     if (timed_out) {
         kill(child, SIGKILL);
@@ -138,40 +182,7 @@ isolated_result import_isolated(const std::string& path, const import_options& o
     while (waitpid(child, &status, 0) < 0 && errno == EINTR) {
     }
 
-    const std::string seconds = std::to_string(bounds.max_cpu_seconds);
-    if (timed_out) {
-        out.error = "the importer took longer than " + std::to_string(wall_limit(bounds).count()) +
-                    " s of wall-clock time (4 x --max-cpu-seconds=" + seconds +
-                    " + 10 s) and was stopped";
-    } else if (WIFSIGNALED(status)) {
-        const int signal = WTERMSIG(status);
-        if (signal == SIGXCPU || signal == SIGKILL) {
-            out.error = "the importer used more than --max-cpu-seconds=" + seconds +
-                        " of CPU time and was stopped";
-        } else {
-            out.error = std::string("the importer crashed reading the file (") + strsignal(signal) +
-                        "); the file is malformed";
-        }
-    } else if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || received.empty()) {
-        out.error = "the importer failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")";
-    } else if (received[0] == '-') {
-        out.error = received.substr(1);
-    } else {
-        const auto newline = received.find('\n');
-        if (received[0] != '+' || newline == std::string::npos) {
-            out.error = "the importer's answer is malformed";
-            return out;
-        }
-        const std::string counts = received.substr(1, newline - 1);
-        unsigned long long objects = 0, triangles = 0, materials = 0;
-        if (std::sscanf(counts.c_str(), "%llu %llu %llu", &objects, &triangles, &materials) != 3) {
-            out.error = "the importer's answer is malformed";
-            return out;
-        }
-        out.summary = {objects, triangles, materials};
-        out.scene_text = received.substr(newline + 1);
-        out.ok = true;
-    }
+    judge(bounds, timed_out, status, received, out);
     return out;
 }
 

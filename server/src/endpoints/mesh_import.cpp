@@ -7,6 +7,7 @@
 
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http/http_problem.hpp>
+#include <halfway/server/http/pool_then_strand.hpp>
 #include <halfway/server/meshes/model_import_process.hpp>
 #include <halfway/server/ops/logger.hpp>
 
@@ -85,20 +86,21 @@ bool importer_configured(const app_state& state) {
 void post_model_mesh(const state_ptr& state, const exchange_ptr& request, std::string_view format) {
     // The importers' backlog needs no bound of its own, as the parsers' does not: each body
     // waiting holds a connection (--max-connections) and its bytes (--max-inflight-body-bytes).
-    net::post(state->importers, [state, request, format = std::string(format)]() {
-        std::optional<response> answer;
-        try {
-            answer = import_and_store(*state, *request, format);
-        } catch (const std::exception& error) {
-            answer =
-                problem_response(protocol::error_code::render_failed,
-                                 std::string("the model could not be imported: ") + error.what(),
-                                 request->version());
-        }
-        net::post(request->executor(), [request, answer = std::move(*answer)]() mutable {
-            request->respond(std::move(answer));
-        });
-    });
+    on_pool_then_strand(
+        state->importers, request->executor(),
+        [state, request, format = std::string(format)]() {
+            std::optional<response> answer;
+            try {
+                answer = import_and_store(*state, *request, format);
+            } catch (const std::exception& error) {
+                answer = problem_response(protocol::error_code::render_failed,
+                                          std::string("the model could not be imported: ") +
+                                              error.what(),
+                                          request->version());
+            }
+            return std::move(*answer);
+        },
+        [request](response answer) { request->respond(std::move(answer)); });
 }
 
 } // namespace halfway::server::endpoints

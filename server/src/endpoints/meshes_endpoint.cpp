@@ -3,6 +3,7 @@
 #include <halfway/protocol/mesh_store.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http/http_negotiation.hpp>
+#include <halfway/server/http/pool_then_strand.hpp>
 #include <halfway/server/http/responses.hpp>
 #include <halfway/server/meshes/model_import_process.hpp>
 
@@ -52,24 +53,25 @@ nlohmann::json facts_json(std::string_view id, const protocol::explicit_mesh& sh
 // JSON bodies: parsed on the parse pool (a mesh can be megabytes), answered on the strand.
 void post_json_mesh(const state_ptr& state, const exchange_ptr& request) {
     auto pending = std::make_shared<in_flight_token>(state->parses_pending);
-    net::post(state->parsers, [state, request, pending = std::move(pending)]() mutable {
-        const auto version = request->version();
-        std::optional<response> answer;
-        try {
-            auto parsed = protocol::parse_mesh(request->message().body(), state->config.limits);
-            answer = parsed.value ? store_mesh(*state, std::move(*parsed.value), version)
-                                  : problem_response(parsed.faults, version);
-        } catch (const std::exception& error) {
-            // std::bad_alloc and the like: this request fails, nobody else.
-            answer = problem_response(protocol::error_code::render_failed,
-                                      std::string("the mesh could not be stored: ") + error.what(),
-                                      version);
-        }
-        pending.reset();
-        net::post(request->executor(), [request, answer = std::move(*answer)]() mutable {
-            request->respond(std::move(answer));
-        });
-    });
+    on_pool_then_strand(
+        state->parsers, request->executor(),
+        [state, request, pending = std::move(pending)]() mutable {
+            const auto version = request->version();
+            std::optional<response> answer;
+            try {
+                auto parsed = protocol::parse_mesh(request->message().body(), state->config.limits);
+                answer = parsed.value ? store_mesh(*state, std::move(*parsed.value), version)
+                                      : problem_response(parsed.faults, version);
+            } catch (const std::exception& error) {
+                // std::bad_alloc and the like: this request fails, nobody else.
+                answer = problem_response(
+                    protocol::error_code::render_failed,
+                    std::string("the mesh could not be stored: ") + error.what(), version);
+            }
+            pending.reset();
+            return std::move(*answer);
+        },
+        [request](response answer) { request->respond(std::move(answer)); });
 }
 
 } // namespace
@@ -135,22 +137,23 @@ void mesh(const state_ptr& state, const exchange_ptr& request, std::string_view 
     // On the parse pool: with a shared store, a lookup this replica misses and every DELETE
     // make a round trip to it (mesh_library.hpp).
     auto pending = std::make_shared<in_flight_token>(state->parses_pending);
-    net::post(state->parsers, [state, request, key = std::string(id), version,
-                               pending = std::move(pending)]() mutable {
-        std::optional<response> answer;
-        if (request->method() == http::verb::delete_) {
-            answer = state->uploaded_meshes.erase(key) ? response{http::status::no_content, version}
-                                                       : no_such_mesh(key, version);
-        } else {
-            const auto found = state->uploaded_meshes.resolve(key);
-            answer = found ? json_response(http::status::ok, facts_json(key, *found), version)
-                           : no_such_mesh(key, version);
-        }
-        pending.reset();
-        net::post(request->executor(), [request, answer = std::move(*answer)]() mutable {
-            request->respond(std::move(answer));
-        });
-    });
+    on_pool_then_strand(
+        state->parsers, request->executor(),
+        [state, request, key = std::string(id), version, pending = std::move(pending)]() mutable {
+            std::optional<response> answer;
+            if (request->method() == http::verb::delete_) {
+                answer = state->uploaded_meshes.erase(key)
+                             ? response{http::status::no_content, version}
+                             : no_such_mesh(key, version);
+            } else {
+                const auto found = state->uploaded_meshes.resolve(key);
+                answer = found ? json_response(http::status::ok, facts_json(key, *found), version)
+                               : no_such_mesh(key, version);
+            }
+            pending.reset();
+            return std::move(*answer);
+        },
+        [request](response answer) { request->respond(std::move(answer)); });
 }
 
 } // namespace halfway::server::endpoints

@@ -3,6 +3,7 @@
 #include <halfway/protocol/canonical.hpp>
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http/http_negotiation.hpp>
+#include <halfway/server/http/pool_then_strand.hpp>
 #include <halfway/server/http/responses.hpp>
 #include <halfway/server/ops/build_info.hpp>
 
@@ -90,30 +91,30 @@ void accept_render_request(const state_ptr& state, const exchange_ptr& request,
     // (--max-connections) and its bytes (--max-inflight-body-bytes). A bound by count would
     // answer 503 to a bad scene or a conditional request before it could be judged.
     auto pending = std::make_shared<in_flight_token>(state->parses_pending);
-    net::post(state->parsers,
-              [state, request, format = *format, deadline = std::chrono::milliseconds(deadline_ms),
-               pending = std::move(pending), on_accepted = std::move(on_accepted)]() mutable {
-                  parse_result result;
-                  try {
-                      result = parse_and_price(*state, *request, format, deadline);
-                  } catch (const std::exception& error) {
-                      // std::bad_alloc on a huge body and the like: this request fails, nobody
-                      // else.
-                      result.refusal = problem_response(
-                          protocol::error_code::render_failed,
-                          std::string("the scene could not be parsed: ") + error.what(),
-                          request->version());
-                  }
-                  pending.reset();
-                  net::post(request->executor(), [request, result = std::move(result),
-                                                  on_accepted = std::move(on_accepted)]() mutable {
-                      if (result.refusal) {
-                          request->respond(std::move(*result.refusal));
-                          return;
-                      }
-                      on_accepted(std::move(*result.accepted));
-                  });
-              });
+    on_pool_then_strand(
+        state->parsers, request->executor(),
+        [state, request, format = *format, deadline = std::chrono::milliseconds(deadline_ms),
+         pending = std::move(pending)]() mutable {
+            parse_result result;
+            try {
+                result = parse_and_price(*state, *request, format, deadline);
+            } catch (const std::exception& error) {
+                // std::bad_alloc on a huge body and the like: this request fails, nobody else.
+                result.refusal =
+                    problem_response(protocol::error_code::render_failed,
+                                     std::string("the scene could not be parsed: ") + error.what(),
+                                     request->version());
+            }
+            pending.reset();
+            return result;
+        },
+        [request, on_accepted = std::move(on_accepted)](parse_result result) {
+            if (result.refusal) {
+                request->respond(std::move(*result.refusal));
+                return;
+            }
+            on_accepted(std::move(*result.accepted));
+        });
 }
 
 } // namespace halfway::server::endpoints

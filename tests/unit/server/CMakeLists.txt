@@ -12,6 +12,7 @@ halfway_add_gtest(server_test TIER unit
         job_store_test.cpp
         job_ticket_test.cpp
         openapi_document_test.cpp
+        pool_then_strand_test.cpp
         probe_url_test.cpp
         redis_jobs_test.cpp
         render_flights_test.cpp
