@@ -1,5 +1,6 @@
 halfway_add_gtest(protocol_test TIER unit
     SOURCES
+        byte_budget_lru_test.cpp
         canonical_test.cpp
         error_code_test.cpp
         invalid_corpus_test.cpp
