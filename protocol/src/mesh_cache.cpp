@@ -10,18 +10,17 @@ std::uint64_t mesh_cache::charge(std::string_view text, const explicit_mesh& par
            parsed.digest.size() + entry_overhead_bytes;
 }
 
+mesh_cache::key_view mesh_cache::key_of(std::string_view text, std::uint32_t max_face_vertices) {
+    return {text, max_face_vertices, std::hash<std::string_view>{}(text)};
+}
+
 std::shared_ptr<const explicit_mesh> mesh_cache::find(std::string_view text,
                                                       std::uint32_t max_face_vertices) {
-    const std::size_t hash = std::hash<std::string_view>{}(text);
+    const key_view wanted = key_of(text, max_face_vertices);
     std::lock_guard lock(mutex_);
-    const auto [first, last] = by_hash_.equal_range(hash);
-    for (auto it = first; it != last; ++it) {
-        slot& entry = *it->second;
-        if (entry.max_face_vertices == max_face_vertices && entry.text == text) {
-            by_use_.splice(by_use_.end(), by_use_, it->second);
-            ++hits_;
-            return entry.mesh;
-        }
+    if (const auto* held = entries_.find(wanted)) {
+        ++hits_;
+        return *held;
     }
     ++misses_;
     return nullptr;
@@ -30,41 +29,19 @@ std::shared_ptr<const explicit_mesh> mesh_cache::find(std::string_view text,
 void mesh_cache::insert(std::string_view text, std::uint32_t max_face_vertices,
                         std::shared_ptr<const explicit_mesh> parsed) {
     const std::uint64_t charged = charge(text, *parsed);
-    if (charged > budget_) {
-        return;
-    }
-    const std::size_t hash = std::hash<std::string_view>{}(text);
+    const key_view wanted = key_of(text, max_face_vertices);
     std::lock_guard lock(mutex_);
-    const auto [first, last] = by_hash_.equal_range(hash);
-    for (auto it = first; it != last; ++it) {
-        if (it->second->max_face_vertices == max_face_vertices && it->second->text == text) {
-            return; // another request parsed the same mesh meanwhile
-        }
-    }
-    while (bytes_ + charged > budget_) {
-        const slot& oldest = by_use_.front();
-        const auto [from, to] = by_hash_.equal_range(oldest.hash);
-        for (auto it = from; it != to; ++it) {
-            if (it->second == by_use_.begin()) {
-                by_hash_.erase(it);
-                break;
-            }
-        }
-        bytes_ -= oldest.charged;
-        by_use_.pop_front();
-    }
-    by_use_.push_back(slot{std::string(text), max_face_vertices, std::move(parsed), charged, hash});
-    by_hash_.emplace(hash, std::prev(by_use_.end()));
-    bytes_ += charged;
+    // A mesh another request parsed meanwhile is held already, and stays as it is.
+    entries_.insert(wanted, std::move(parsed), charged);
 }
 
 std::uint64_t mesh_cache::bytes() const {
     std::lock_guard lock(mutex_);
-    return bytes_;
+    return entries_.bytes();
 }
 std::size_t mesh_cache::size() const {
     std::lock_guard lock(mutex_);
-    return by_use_.size();
+    return entries_.size();
 }
 std::uint64_t mesh_cache::hits() const {
     std::lock_guard lock(mutex_);

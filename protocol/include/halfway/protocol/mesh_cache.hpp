@@ -1,15 +1,14 @@
 #pragma once
 
+#include <halfway/protocol/byte_budget_lru.hpp>
 #include <halfway/protocol/scene.hpp>
 
 #include <cstddef>
 #include <cstdint>
-#include <list>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <string_view>
-#include <unordered_map>
 
 namespace halfway::protocol {
 
@@ -30,7 +29,7 @@ public:
     static constexpr std::size_t min_text_bytes = 64 * 1024;
     static constexpr std::uint64_t entry_overhead_bytes = 256;
 
-    explicit mesh_cache(std::uint64_t budget_bytes) : budget_(budget_bytes) {}
+    explicit mesh_cache(std::uint64_t budget_bytes) : entries_(budget_bytes) {}
 
     // The mesh parsed from exactly `text` under a max_face_vertices limit of
     // `max_face_vertices` (the one limit a valid mesh's validation depends on), or null.
@@ -48,19 +47,36 @@ public:
     static std::uint64_t charge(std::string_view text, const explicit_mesh& parsed);
 
 private:
-    struct slot {
+    // An entry's key: the text and the limit it was validated under, with the text's hash,
+    // computed once outside the lock and never again. Looked up by a view, so a lookup copies
+    // no text.
+    struct key_view {
+        std::string_view text;
+        std::uint32_t max_face_vertices = 0;
+        std::size_t hash = 0;
+    };
+    struct key {
         std::string text;
         std::uint32_t max_face_vertices = 0;
-        std::shared_ptr<const explicit_mesh> mesh;
-        std::uint64_t charged = 0;
-        std::size_t hash = 0; // of text
+        std::size_t hash = 0;
+        explicit key(key_view view)
+            : text(view.text), max_face_vertices(view.max_face_vertices), hash(view.hash) {}
+        operator key_view() const { return {text, max_face_vertices, hash}; }
     };
+    struct key_hash {
+        using is_transparent = void;
+        std::size_t operator()(key_view k) const noexcept { return k.hash; }
+    };
+    struct key_eq {
+        using is_transparent = void;
+        bool operator()(key_view a, key_view b) const noexcept {
+            return a.max_face_vertices == b.max_face_vertices && a.text == b.text;
+        }
+    };
+    static key_view key_of(std::string_view text, std::uint32_t max_face_vertices);
 
-    const std::uint64_t budget_;
     mutable std::mutex mutex_; // guards every member below
-    std::list<slot> by_use_;   // least recently used first
-    std::unordered_multimap<std::size_t, std::list<slot>::iterator> by_hash_;
-    std::uint64_t bytes_ = 0;
+    byte_budget_lru<key, std::shared_ptr<const explicit_mesh>, key_hash, key_eq> entries_;
     std::uint64_t hits_ = 0;
     std::uint64_t misses_ = 0;
 };
