@@ -48,59 +48,39 @@ mesh_store::stored mesh_store::put(explicit_mesh shape) {
     result.id = std::string(id_prefix) + shape.digest;
     const std::uint64_t charged = charge(shape);
     std::lock_guard lock(mutex_);
-    if (const auto it = by_id_.find(result.id); it != by_id_.end()) {
-        by_use_.splice(by_use_.end(), by_use_, it->second);
+    if (const auto* held = entries_.find(result.id)) {
         result.kept = true;
-        result.mesh = it->second->mesh;
+        result.mesh = *held;
         return result;
     }
     result.created = true;
     result.mesh = std::make_shared<const explicit_mesh>(std::move(shape));
-    if (charged > budget_) {
-        return result;
-    }
-    while (counts_.bytes + charged > budget_) {
-        const slot& oldest = by_use_.front();
-        counts_.bytes -= oldest.charged;
-        by_id_.erase(oldest.id);
-        by_use_.pop_front();
-        ++counts_.evictions;
-    }
-    by_use_.push_back(slot{result.id, result.mesh, charged});
-    by_id_.emplace(result.id, std::prev(by_use_.end()));
-    counts_.bytes += charged;
-    result.kept = true;
+    result.kept =
+        entries_.insert(result.id, result.mesh, charged,
+                        [this](const auto& /*id*/, const auto& /*mesh*/) { ++counts_.evictions; });
     return result;
 }
 
 std::shared_ptr<const explicit_mesh> mesh_store::find(std::string_view id) {
     std::lock_guard lock(mutex_);
-    const auto it = by_id_.find(std::string(id));
-    if (it == by_id_.end()) {
-        ++counts_.misses;
-        return nullptr;
+    if (const auto* held = entries_.find(id)) {
+        ++counts_.hits;
+        return *held;
     }
-    by_use_.splice(by_use_.end(), by_use_, it->second);
-    ++counts_.hits;
-    return it->second->mesh;
+    ++counts_.misses;
+    return nullptr;
 }
 
 bool mesh_store::erase(std::string_view id) {
     std::lock_guard lock(mutex_);
-    const auto it = by_id_.find(std::string(id));
-    if (it == by_id_.end()) {
-        return false;
-    }
-    counts_.bytes -= it->second->charged;
-    by_use_.erase(it->second);
-    by_id_.erase(it);
-    return true;
+    return entries_.erase(id).has_value();
 }
 
 mesh_store::counters mesh_store::snapshot() const {
     std::lock_guard lock(mutex_);
     counters out = counts_;
-    out.entries = by_use_.size();
+    out.bytes = entries_.bytes();
+    out.entries = entries_.size();
     return out;
 }
 

@@ -9,17 +9,16 @@
 //
 // Threading: every member is safe from any thread; one mutex guards the entries.
 
+#include <halfway/protocol/byte_budget_lru.hpp>
 #include <halfway/protocol/scene.hpp>
 
 #include <glm/glm.hpp>
 
 #include <cstdint>
-#include <list>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <string_view>
-#include <unordered_map>
 
 namespace halfway::protocol {
 
@@ -54,7 +53,7 @@ public:
         std::shared_ptr<const explicit_mesh> mesh;
     };
 
-    explicit mesh_store(std::uint64_t budget_bytes) : budget_(budget_bytes) {}
+    explicit mesh_store(std::uint64_t budget_bytes) : entries_(budget_bytes) {}
 
     // "sha256:" + mesh_digest(shape).
     static std::string id_of(const explicit_mesh& shape);
@@ -71,21 +70,13 @@ public:
     // Removes the mesh under `id`; false if the store did not hold it.
     bool erase(std::string_view id);
 
-    std::uint64_t budget_bytes() const { return budget_; }
+    std::uint64_t budget_bytes() const { return entries_.budget(); }
     counters snapshot() const;
 
 private:
-    struct slot {
-        std::string id;
-        std::shared_ptr<const explicit_mesh> mesh;
-        std::uint64_t charged = 0;
-    };
-
-    const std::uint64_t budget_;
     mutable std::mutex mutex_; // guards every member below
-    std::list<slot> by_use_;   // least recently used first
-    std::unordered_map<std::string, std::list<slot>::iterator> by_id_;
-    counters counts_;
+    byte_budget_lru<std::string, std::shared_ptr<const explicit_mesh>, string_hash> entries_;
+    counters counts_; // hits, misses and evictions; snapshot() adds bytes and entries
 };
 
 } // namespace halfway::protocol
