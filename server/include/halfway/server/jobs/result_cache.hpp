@@ -1,13 +1,13 @@
 #pragma once
 
+#include <halfway/protocol/byte_budget_lru.hpp>
+
 #include <cstddef>
 #include <cstdint>
-#include <list>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
-#include <unordered_map>
 
 namespace halfway::server {
 
@@ -29,7 +29,7 @@ public:
         std::string shading_error; // its Halfway-Error
     };
 
-    explicit result_cache(std::uint64_t budget_bytes) : budget_(budget_bytes) {}
+    explicit result_cache(std::uint64_t budget_bytes) : entries_(budget_bytes) {}
 
     std::optional<entry> find(const std::string& etag);
     void insert(const std::string& etag, entry value);
@@ -38,17 +38,8 @@ public:
     std::size_t size() const;
 
 private:
-    struct slot {
-        entry value;
-        std::uint64_t charged = 0;
-        std::list<std::string>::iterator by_use;
-    };
-
-    const std::uint64_t budget_;
     mutable std::mutex mutex_; // guards every member below
-    std::unordered_map<std::string, slot> entries_;
-    std::list<std::string> by_use_; // least recently used first
-    std::uint64_t bytes_ = 0;
+    protocol::byte_budget_lru<std::string, entry> entries_;
 };
 
 } // namespace halfway::server
