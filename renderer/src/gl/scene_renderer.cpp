@@ -3,6 +3,7 @@
 #include "gl/gl_program.hpp"
 #include "gl/shader_variant.hpp"
 
+#include <halfway/protocol/byte_budget_lru.hpp>
 #include <halfway/protocol/transform.hpp>
 #include <halfway/renderer/geometry/camera_matrices.hpp>
 #include <halfway/renderer/geometry/draw_rules.hpp>
@@ -21,10 +22,8 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
-#include <list>
 #include <map>
 #include <numeric>
-#include <unordered_map>
 #include <utility>
 
 namespace halfway::renderer {
@@ -457,18 +456,12 @@ struct scene_renderer::impl {
     gl_vertex_array vertex_layout;
     std::uint32_t max_samples = 1;
 
-    struct cached_geometry {
-        std::shared_ptr<const uploaded_mesh> mesh;
-        std::uint64_t charged = 0;
-        std::list<std::string>::iterator by_use;
-    };
-    std::uint64_t geometry_budget = 0;
-    std::uint64_t geometry_bytes = 0;
-    std::unordered_map<std::string, cached_geometry> geometry;
-    std::list<std::string> geometry_by_use; // least recently used first
+    // Uploaded meshes by geometry_key, each charged uploaded_bytes. An entry's buffers go when
+    // it leaves the cache and no render under way holds it, always with the context current.
+    protocol::byte_budget_lru<std::string, std::shared_ptr<const uploaded_mesh>> geometry;
 
     impl(gl_context c, std::uint64_t geometry_cache_bytes)
-        : context(std::move(c)), geometry_budget(geometry_cache_bytes) {
+        : context(std::move(c)), geometry(geometry_cache_bytes) {
         context.make_current();
         GLint samples = 1;
         glGetIntegerv(GL_MAX_SAMPLES, &samples);
@@ -503,39 +496,24 @@ struct scene_renderer::impl {
     // A stop (render_stopped) leaves the cache as it was: only a complete upload is cached.
     std::shared_ptr<const uploaded_mesh> geometry_for(const protocol::mesh& shape, bool& hit,
                                                       const stop_predicate& should_stop) {
-        const auto key = geometry_budget > 0 ? geometry_key(shape) : std::nullopt;
+        auto key = geometry.budget() > 0 ? geometry_key(shape) : std::nullopt;
         if (key) {
-            if (const auto it = geometry.find(*key); it != geometry.end()) {
-                geometry_by_use.splice(geometry_by_use.end(), geometry_by_use, it->second.by_use);
+            if (const auto* cached = geometry.find(*key)) {
                 hit = true;
-                return it->second.mesh;
+                return *cached;
             }
         }
         hit = false;
         auto mesh = std::make_shared<const uploaded_mesh>(
             upload(build_mesh(shape, should_stop), should_stop));
-        const std::uint64_t charged = uploaded_bytes(*mesh);
-        if (!key || charged > geometry_budget) {
-            return mesh;
+        if (key) {
+            geometry.insert(std::move(*key), mesh, uploaded_bytes(*mesh));
         }
-        while (geometry_bytes + charged > geometry_budget) {
-            const auto oldest = geometry.find(geometry_by_use.front());
-            geometry_bytes -= oldest->second.charged;
-            geometry.erase(oldest);
-            geometry_by_use.pop_front();
-        }
-        geometry_by_use.push_back(*key);
-        geometry.emplace(*key, cached_geometry{mesh, charged, std::prev(geometry_by_use.end())});
-        geometry_bytes += charged;
         return mesh;
     }
 
     // After a GL error nothing uploaded since can be trusted.
-    void forget_geometry() {
-        geometry.clear();
-        geometry_by_use.clear();
-        geometry_bytes = 0;
-    }
+    void forget_geometry() { geometry.clear(); }
 
     // The cached program of a variant, compiling it on first use.
     std::variant<GLuint, std::string> program_for(const shader_variant& variant, bool capture) {
@@ -1018,7 +996,7 @@ std::size_t scene_renderer::cached_program_count() const {
 }
 
 std::uint64_t scene_renderer::geometry_cache_bytes() const {
-    return impl_->geometry_bytes;
+    return impl_->geometry.bytes();
 }
 
 } // namespace halfway::renderer
