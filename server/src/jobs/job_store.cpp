@@ -22,7 +22,8 @@ std::string_view status_name(job_phase phase) {
 }
 
 job_store::job_store(budget limits, metrics_registry& metrics)
-    : limits_(limits), metrics_(metrics) {}
+    : limits_(limits), metrics_(metrics),
+      ended_(limits.bytes, protocol::oversized_entry::keep_alone) {}
 
 std::string job_store::new_id() {
     std::string id;
@@ -61,9 +62,9 @@ void job_store::end(record_map::iterator entry, job_phase final_phase, clock::ti
     record& job = entry->second;
     job.phase = final_phase;
     job.ended = now;
-    job.charged = record_overhead_bytes + (job.outcome ? job.outcome->detail.size() : 0) +
-                  (job.image ? job.image->size() : 0);
-    if (job.charged > limits_.bytes && job.image) {
+    std::uint64_t charged = record_overhead_bytes + (job.outcome ? job.outcome->detail.size() : 0) +
+                            (job.image ? job.image->size() : 0);
+    if (charged > limits_.bytes && job.image) {
         // Kept, the image would evict every other result and then itself: say so instead of
         // answering 404 for a job that just succeeded.
         const auto image_bytes = job.image->size();
@@ -73,24 +74,21 @@ void job_store::end(record_map::iterator entry, job_phase final_phase, clock::ti
         job.outcome->detail =
             "the image (" + std::to_string(image_bytes) +
             " bytes) exceeds result_retention_bytes = " + std::to_string(limits_.bytes);
-        job.charged = record_overhead_bytes + job.outcome->detail.size();
+        charged = record_overhead_bytes + job.outcome->detail.size();
     }
-    bytes_ += job.charged;
-    job.by_use = by_use_.insert(by_use_.end(), entry->first);
-    job.by_end = by_end_.insert(by_end_.end(), entry->first);
-    // Over the byte budget: the least recently read ended jobs go, never the one just ended
-    // (it alone fits, see above).
-    while (bytes_ > limits_.bytes && by_use_.front() != entry->first) {
-        erase(records_.find(by_use_.front()));
-    }
+    // Over the byte budget the least recently read ended jobs go, never the one just ended
+    // (it alone fits, see above, or has no image to lose and stays alone).
+    const auto by_end = by_end_.insert(by_end_.end(), entry->first);
+    ended_.insert(entry->first, by_end, charged,
+                  [this](const std::string& evicted_id, end_order::iterator evicted_end) {
+                      by_end_.erase(evicted_end);
+                      records_.erase(evicted_id);
+                  });
 }
 
 void job_store::erase(record_map::iterator entry) {
-    record& job = entry->second;
-    if (is_final(job.phase)) {
-        bytes_ -= job.charged;
-        by_use_.erase(job.by_use);
-        by_end_.erase(job.by_end);
+    if (const auto by_end = ended_.erase(entry->first)) { // held there once it has ended
+        by_end_.erase(*by_end);
     }
     records_.erase(entry);
 }
@@ -168,7 +166,7 @@ std::optional<job_store::job_view> job_store::find(const std::string& id, clock:
     view.format = job.format;
     view.etag = job.etag;
     if (is_final(job.phase)) {
-        by_use_.splice(by_use_.end(), by_use_, job.by_use);
+        ended_.find(id); // reading an ended job is a use
         view.phase = job.phase;
     } else {
         // A ticket that has ended while the store has not heard yet: the worker's outcome is
@@ -214,7 +212,7 @@ job_store::delete_result job_store::remove(const std::string& id, clock::time_po
 std::uint64_t job_store::bytes(clock::time_point now) {
     const std::lock_guard lock(mutex_);
     expire(now);
-    return bytes_;
+    return ended_.bytes();
 }
 
 std::size_t job_store::size(clock::time_point now) {

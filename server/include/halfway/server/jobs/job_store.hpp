@@ -1,5 +1,6 @@
 #pragma once
 
+#include <halfway/protocol/byte_budget_lru.hpp>
 #include <halfway/server/jobs/job_ticket.hpp>
 #include <halfway/server/jobs/render_job.hpp>
 #include <halfway/server/ops/metrics.hpp>
@@ -96,12 +97,10 @@ private:
         std::optional<job_outcome> outcome; // without its bytes, which move to `image`
         bool timed = false;                 // the outcome is a worker's, with its timings
         std::shared_ptr<const std::string> image;
-        std::uint64_t charged = 0;
         clock::time_point ended;
-        std::list<std::string>::iterator by_use;
-        std::list<std::string>::iterator by_end;
     };
     using record_map = std::unordered_map<std::string, record>;
+    using end_order = std::list<std::string>;
 
     // With mutex_ held: records `final_phase` as the end of a live record.
     void end(record_map::iterator entry, job_phase final_phase, clock::time_point now);
@@ -113,9 +112,10 @@ private:
     metrics_registry& metrics_;
     std::mutex mutex_; // guards every member below
     record_map records_;
-    std::list<std::string> by_use_; // ended jobs, least recently read first
-    std::list<std::string> by_end_; // ended jobs, the earliest end first
-    std::uint64_t bytes_ = 0;
+    end_order by_end_; // ended jobs, the earliest end first
+    // Ended jobs, least recently read first, each charged its bytes and holding its place in
+    // by_end_. An ended job larger than the whole budget is kept alone (end() says why).
+    protocol::byte_budget_lru<std::string, end_order::iterator> ended_;
     std::random_device entropy_;
 };
 
