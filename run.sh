@@ -87,11 +87,11 @@ test)
         npm ci --prefix tests/browser --no-audit --no-fund >/dev/null
         cp tests/browser/package-lock.json tests/browser/node_modules/.installed-lock.json
     fi
-    # Redocly CLI for the openapi_lint test, exactly as tests/openapi/package-lock.json says.
-    if ! cmp -s tests/openapi/package-lock.json tests/openapi/node_modules/.installed-lock.json; then
-        log "npm ci in tests/openapi"
-        npm ci --prefix tests/openapi --no-audit --no-fund >/dev/null
-        cp tests/openapi/package-lock.json tests/openapi/node_modules/.installed-lock.json
+    # Redocly CLI for the openapi_lint test, exactly as tests/unit/openapi/package-lock.json says.
+    if ! cmp -s tests/unit/openapi/package-lock.json tests/unit/openapi/node_modules/.installed-lock.json; then
+        log "npm ci in tests/unit/openapi"
+        npm ci --prefix tests/unit/openapi --no-audit --no-fund >/dev/null
+        cp tests/unit/openapi/package-lock.json tests/unit/openapi/node_modules/.installed-lock.json
     fi
     log "all tiers"
     ctest --test-dir build --output-on-failure --parallel "$jobs"
@@ -132,10 +132,10 @@ test)
     log "fuzzing each target for 45 s"
     tests/fuzz/fuzz.sh 45
     # A 2-minute mixed workload against one daemon: RSS, descriptors and threads flat, every
-    # status expected, every job accounted for (bench/soak; its checks proved by --self-test).
+    # status expected, every job accounted for (tests/soak/soak; its checks proved by --self-test).
     log "soak: 2 minutes of mixed traffic"
-    /usr/bin/python3 bench/soak --self-test
-    /usr/bin/python3 bench/soak build/server/halfwayd --seconds 120 --daemon-log build/soak-halfwayd.log
+    /usr/bin/python3 tests/soak/soak --self-test
+    /usr/bin/python3 tests/soak/soak build/server/halfwayd --seconds 120 --daemon-log build/soak-halfwayd.log
     ;;
 *)
     echo "usage: $0 serve|test" >&2

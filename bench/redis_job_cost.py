@@ -25,7 +25,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
-import check_daemon  # noqa: E402
+import daemon_support  # noqa: E402
 from check_redis_jobs import RedisServer, Resp, replica  # noqa: E402
 
 
@@ -59,7 +59,7 @@ def main():
     daemon = replica(args.halfwayd, redis, "cost", "--workers=2")
     client = Resp(redis.port)
     try:
-        check_daemon.wait_until(lambda: daemon.request("GET", "/readyz")[0] == 200, 10)
+        daemon_support.wait_until(lambda: daemon.request("GET", "/readyz")[0] == 200, 10)
         client.command("CONFIG", "RESETSTAT")
         time.sleep(args.idle)
         idle_calls, idle_in, idle_out = counters(client)
@@ -73,9 +73,9 @@ def main():
         image_bytes = 0
         polls = 0
         for i in range(args.jobs):
-            scene = check_daemon.scene_with(args.width, args.height, 1,
+            scene = daemon_support.scene_with(args.width, args.height, 1,
                                             light_red=0.2 + 0.6 * i / max(1, args.jobs))
-            status, _, document = check_daemon.post_job(daemon, scene)
+            status, _, document = daemon_support.post_job(daemon, scene)
             if status != 202:
                 raise RuntimeError(f"POST {status}: {document}")
             ids.append(document["id"])

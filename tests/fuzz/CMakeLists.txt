@@ -6,6 +6,8 @@
 #   - a HALFWAY_FUZZ build (clang-14) makes fuzz_<name>, the libFuzzer binary with ASan and
 #     UBSan, which tests/fuzz/fuzz.sh runs for a bounded time.
 
+# The replays are part of the unit tier.
+set(halfway_test_tier unit)
 set(halfway_fuzz_dir "${CMAKE_CURRENT_SOURCE_DIR}")
 add_custom_target(halfway_fuzzers)
 
@@ -18,7 +20,7 @@ function(halfway_add_fuzzer name)
     target_include_directories(fuzz_${name}_replay PRIVATE ${halfway_fuzz_dir})
     halfway_target_defaults(fuzz_${name}_replay)
     add_test(NAME fuzz_${name} COMMAND fuzz_${name}_replay ${corpus} ${arg_SEEDS})
-    set_tests_properties(fuzz_${name} PROPERTIES LABELS unit TIMEOUT 300)
+    set_tests_properties(fuzz_${name} PROPERTIES LABELS ${halfway_test_tier} TIMEOUT 300)
     add_dependencies(halfway_unit_tests fuzz_${name}_replay)
     if(HALFWAY_FUZZ)
         add_executable(fuzz_${name} ${arg_SOURCES})

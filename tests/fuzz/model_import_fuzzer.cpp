@@ -4,7 +4,7 @@
 // (too_large: a model may be larger than the default limits allow, and the tool says so), with
 // as many objects as the import reported. Assimp's readers run in this process here, without
 // the child process and the rlimits the tool puts around them: a crash in a reader is found
-// rather than contained. The corpus holds the models of tests/cli/check_import.py.
+// rather than contained. The corpus holds the models of tests/integration/cli/check_import.py.
 //
 // Each imported scene is also merged into the one mesh a model upload of POST /v1/meshes
 // stores (merge_into_one_mesh, what halfway-import-worker writes): its text must be an

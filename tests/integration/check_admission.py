@@ -15,10 +15,10 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, problem, slow_scene, wait_until, busy_workers  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check, problem, slow_scene, wait_until, busy_workers  # noqa: E402
 
-ROOT = check_daemon.ROOT
+ROOT = daemon_support.ROOT
 
 
 def costly_scene():
@@ -30,7 +30,7 @@ def costly_scene():
 
 
 def metric_value(daemon, name, **labels):
-    return check_daemon.metric(check_daemon.scrape(daemon, name), name, **labels)
+    return daemon_support.metric(daemon_support.scrape(daemon, name), name, **labels)
 
 
 def check_cost_refusal(binary):
@@ -64,15 +64,15 @@ def check_cost_refusal(binary):
                 422, "too_costly", "a tiny costly job")
         after = metric_value(daemon, "halfway_jobs_total", status="done")
         check(after == before, "a refused scene renders nothing", (before, after))
-        status, _, image = daemon.render(open(check_daemon.DEFAULT_SCENE_PATH).read())
-        check(status == 200 and image.startswith(check_daemon.PNG_SIGNATURE),
+        status, _, image = daemon.render(open(daemon_support.DEFAULT_SCENE_PATH).read())
+        check(status == 200 and image.startswith(daemon_support.PNG_SIGNATURE),
               "the default scene is admitted", status)
     finally:
         check(daemon.stop() == 0, "admission daemon exits 0")
 
     strict = Daemon(binary, "--max-render-cost-ms=1")
     try:
-        problem(*strict.render(open(check_daemon.DEFAULT_SCENE_PATH).read()), 422, "too_costly",
+        problem(*strict.render(open(daemon_support.DEFAULT_SCENE_PATH).read()), 422, "too_costly",
                 "--max-render-cost-ms=1 refuses the default scene")
     finally:
         check(strict.stop() == 0, "strict admission daemon exits 0")
@@ -83,9 +83,9 @@ def check_queue_bound(binary, flag, what):
     admitted to an empty queue) and refuses the next by `flag`, though its count has room."""
     daemon = Daemon(binary, "--workers=1", flag)
     try:
-        first = check_daemon.in_background(daemon.render, slow_scene(1024, 1000, 0.9))
+        first = daemon_support.in_background(daemon.render, slow_scene(1024, 1000, 0.9))
         check(wait_until(lambda: busy_workers(daemon) == 1, 20), f"{what}: the worker is busy")
-        second = check_daemon.in_background(daemon.render, slow_scene(1024, 1000, 0.8))
+        second = daemon_support.in_background(daemon.render, slow_scene(1024, 1000, 0.8))
         check(wait_until(lambda: metric_value(daemon, "halfway_queue_depth") == 1, 20),
               f"{what}: one job waits")
         status, headers, body = daemon.render(slow_scene(1024, 1000, 0.7))
@@ -167,9 +167,9 @@ def main():
     check_queue_bound(binary, "--max-queued-cost-ms=1", "queued cost")
     check_queue_bound(binary, "--max-queued-bytes=1", "queued bytes")
     check_parsing_off_the_io_thread(binary)
-    print(f"admission: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"admission: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

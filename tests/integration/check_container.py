@@ -39,8 +39,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402 - the one check() and its counts
-from check_daemon import check  # noqa: E402
+import daemon_support  # noqa: E402 - the one check() and its counts
+from daemon_support import check  # noqa: E402
 import yaml  # noqa: E402 - python3-yaml, docker/packages-test.txt
 from scale_out_support import (NGINX_CONF, ROOT, Nginx, Replica, free_port,  # noqa: E402
                                nginx_command, render_nginx_conf)
@@ -474,7 +474,7 @@ def check_image_run(binary, stages, scratch):
             process.kill()
             process.wait()
         log.seek(0)
-        if check_daemon.failed:
+        if daemon_support.failed:
             print(log.read().decode(errors="replace")[-2000:])
     return mapped
 
@@ -594,8 +594,8 @@ def main():
                        os.path.join(scratch, "image"))
         timed("packages", check_packages, binary, mapped,
               sys.argv[2] if len(sys.argv) > 2 else None)
-    print(f"container: {check_daemon.passed} passed, {check_daemon.failed} failed ({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    print(f"container: {daemon_support.passed} passed, {daemon_support.failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

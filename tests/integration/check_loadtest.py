@@ -11,7 +11,7 @@ answered request; no request was answered from the result cache (the light varie
 --vary none the cache answers; a run whose every request is refused (a bad
 Halfway-Deadline-Ms) counts all of them as 400 invalid_value and still writes its plot. Then
 clients/loadtest/halfway.lua under wrk: answers, every one a cache miss, and hits with `none`.
-Reuses check_daemon.py's daemon and checks. Standard library only.
+Reuses daemon_support.py's daemon and checks. Standard library only.
 """
 
 import csv
@@ -24,10 +24,10 @@ import time
 import xml.etree.ElementTree as ElementTree
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check  # noqa: E402
 
-LOADTEST = os.path.join(check_daemon.ROOT, "clients", "loadtest")
+LOADTEST = os.path.join(daemon_support.ROOT, "clients", "loadtest")
 SVG = "{http://www.w3.org/2000/svg}"
 
 
@@ -168,18 +168,18 @@ def main():
     with tempfile.TemporaryDirectory() as scratch:
         scene = os.path.join(scratch, "scene.json")
         with open(scene, "w") as file:
-            file.write(check_daemon.scene_with(96, 96))
+            file.write(daemon_support.scene_with(96, 96))
         daemon = Daemon(binary, "--workers=1", "--queue-capacity=1", result_cache=True)
         try:
             check_kit(daemon, bench_load, scratch, scene)
             check_wrk(wrk_binary, daemon, scene)
         finally:
             check(daemon.stop() == 0, "daemon exits 0 on SIGTERM")
-            if check_daemon.failed:
+            if daemon_support.failed:
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-3000:])
-    print(f"loadtest: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"loadtest: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

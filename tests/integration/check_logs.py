@@ -17,8 +17,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import DEFAULT_SCENE_PATH, Daemon, check  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import DEFAULT_SCENE_PATH, Daemon, check  # noqa: E402
 
 RFC3339_MS_UTC = re.compile(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z")
 
@@ -145,9 +145,9 @@ def main():
         scene = scene_file.read()
     check_json_requests(sys.argv[1], scene)
     check_environment_and_text(sys.argv[1])
-    print(f"logs: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"logs: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 
 usage: check_mesh_import.py HALFWAYD
 
-- OBJ, STL, PLY and GLB bodies made here (tests/cli/model_files.py) each get 201 with an id and
+- OBJ, STL, PLY and GLB bodies made here (tests/integration/cli/model_files.py) each get 201 with an id and
   Location; GET reports the triangles and the bounds the file has (the GLB's node transforms
   applied); the same model again is 200 with the same id; a scene that names the id renders
   the model (pixels other than the background), with the default importer found next to the
@@ -17,7 +17,7 @@ usage: check_mesh_import.py HALFWAYD
   one), a crashing stand-in (signal 11), --max-body-bytes (413 before the importer runs), the
   real importer on a PLY its reader never finishes (killed at --import-timeout-ms), and
   --importer naming no program (halfwayd refuses to start).
-Reuses check_daemon.py's helpers. Standard library only.
+Reuses daemon_support.py's helpers. Standard library only.
 """
 
 import json
@@ -30,10 +30,10 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cli"))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, metric, problem, scrape  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent / "cli"))
+sys.path.insert(0, str(Path(__file__).resolve().parent / "examples"))
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check, metric, problem, scrape  # noqa: E402
 from check_examples import read_png  # noqa: E402
 from model_files import CUBE_OBJ, HOUSE_PLY, TETRAHEDRON_STL, quad_glb  # noqa: E402
 
@@ -156,7 +156,7 @@ def check_formats(binary):
               metric(samples, "halfway_model_import_seconds_count"))
     finally:
         check(daemon.stop() == 0, "formats: daemon exits 0")
-        if check_daemon.failed:
+        if daemon_support.failed:
             print("--- halfwayd stderr (formats) ---\n" + daemon.stderr()[-3000:])
 
 
@@ -246,9 +246,9 @@ def main():
     with tempfile.TemporaryDirectory() as scratch:
         check_formats(binary)
         check_bounds(binary, scratch)
-    print(f"mesh_import: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"mesh_import: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

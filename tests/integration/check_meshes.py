@@ -20,7 +20,7 @@ usage: check_meshes.py HALFWAYD
   inline on A (and as a job), B keeps it; a DELETE on B removes the shared copy, and a replica
   that never held it then answers unknown_mesh.
 
-Reuses check_daemon.py's helpers. Standard library only.
+Reuses daemon_support.py's helpers. Standard library only.
 """
 
 import json
@@ -29,8 +29,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, metric, problem, scrape  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check, metric, problem, scrape  # noqa: E402
 
 JSON = {"Content-Type": "application/json"}
 
@@ -350,9 +350,9 @@ def main():
     check(code == 0, "daemon exits 0 on SIGTERM", code)
     check_small_store(binary, charge)
     check_shared_through_redis(binary)
-    print(f"check_meshes: {check_daemon.passed} passed, {check_daemon.failed} failed in "
+    print(f"check_meshes: {daemon_support.passed} passed, {daemon_support.failed} failed in "
           f"{time.monotonic() - started:.1f} s")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ Retry-After until it succeeds and raised with retries=0 (--workers=1 --queue-cap
 slow scenes); the CLI: one scene to a file, several into a folder with --concurrency, an
 invalid scene exiting 1 with its code, pointer and detail; `pip install` of the package,
 offline; `mypy --strict` on it; and a kept-alive connection that the daemon closed while idle
-(--idle-timeout-ms=300) reopened. Reuses check_daemon.py's daemon and checks. Standard library
+(--idle-timeout-ms=300) reopened. Reuses daemon_support.py's daemon and checks. Standard library
 only.
 """
 
@@ -27,10 +27,10 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, busy_workers, check, wait_until  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, busy_workers, check, wait_until  # noqa: E402
 
-CLIENT_ROOT = os.path.join(check_daemon.ROOT, "clients", "python")
+CLIENT_ROOT = os.path.join(daemon_support.ROOT, "clients", "python")
 sys.path.insert(0, CLIENT_ROOT)
 from halfway_client import Client, HalfwayError, PredictedError  # noqa: E402
 
@@ -40,7 +40,7 @@ BAD_ATTENUATION = {"objects": [{"mesh": {"sphere": {}}}],
 
 def slow_scene(light_red):
     # About a second of one worker on llvmpipe: long enough to hold the queue full.
-    return check_daemon.slow_scene(slices=1024, stacks=512, light_red=light_red)
+    return daemon_support.slow_scene(slices=1024, stacks=512, light_red=light_red)
 
 
 def expect_error(call, status, code, what):
@@ -62,7 +62,7 @@ def check_render(client, default_scene, scratch):
     from_path = client.render(path)
     from_text = client.render(default_scene)
     from_dict = client.render(json.loads(default_scene))
-    check(from_path.startswith(check_daemon.PNG_SIGNATURE), "render: a PNG")
+    check(from_path.startswith(daemon_support.PNG_SIGNATURE), "render: a PNG")
     check(from_path == from_text == from_dict and from_path.image == bytes(from_dict),
           "render: a path, a JSON text and a dict give the same bytes")
     check(from_path.etag and from_path.etag == from_text.etag == from_dict.etag,
@@ -132,7 +132,7 @@ def check_validate(daemon, client, default_scene, rendered):
     check(client.validate(default_scene) == rendered.etag,
           "validate: a valid scene's ETag is its image's")
     before = jobs_done(daemon)
-    unseen = check_daemon.scene_with(96, 96, light_red=0.25)
+    unseen = daemon_support.scene_with(96, 96, light_red=0.25)
     etag = client.validate(unseen)
     after = jobs_done(daemon)
     check(before is not None and before >= 1 and after == before, "validate: renders nothing",
@@ -201,21 +201,21 @@ def check_retries(binary):
     url = f"http://{daemon.host}:{daemon.port}"
     try:
         with Client(url, retries=0) as kept:
-            kept.render(check_daemon.scene_with(32, 32, light_red=0.9))
+            kept.render(daemon_support.scene_with(32, 32, light_red=0.9))
             time.sleep(1.0)
             try:
-                image = kept.render(check_daemon.scene_with(32, 32, light_red=0.95))
-                check(image.startswith(check_daemon.PNG_SIGNATURE),
+                image = kept.render(daemon_support.scene_with(32, 32, light_red=0.95))
+                check(image.startswith(daemon_support.PNG_SIGNATURE),
                       "keep-alive: a connection the daemon closed while idle is reopened")
             except (OSError, http.client.HTTPException) as error:
                 check(False, "keep-alive: a connection the daemon closed while idle is reopened",
                       repr(error))
         threads, results = fill_queue(daemon, url, 0.5)
         patient = Client(url, retries=20, max_retry_wait=1.0)
-        image = patient.render(check_daemon.scene_with(64, 64, light_red=0.6))
+        image = patient.render(daemon_support.scene_with(64, 64, light_red=0.6))
         check(patient.retried >= 1, "retries: the client met 503 and retried",
               patient.retried)
-        check(image.startswith(check_daemon.PNG_SIGNATURE),
+        check(image.startswith(daemon_support.PNG_SIGNATURE),
               "retries: and got the image in the end")
         for thread in threads:
             thread.join(60)
@@ -223,7 +223,7 @@ def check_retries(binary):
 
         threads, _ = fill_queue(daemon, url, 0.7)
         impatient = Client(url, retries=0)
-        small = check_daemon.scene_with(64, 64, light_red=0.8)
+        small = daemon_support.scene_with(64, 64, light_red=0.8)
         error = expect_error(lambda: impatient.render(small),
                              503, "queue_full", "retries=0: a full queue raises")
         check(error is not None and error.retry_after == 1 and impatient.retried == 0,
@@ -232,7 +232,7 @@ def check_retries(binary):
             thread.join(60)
     finally:
         check(daemon.stop() == 0, "retry daemon exits 0")
-        if check_daemon.failed:
+        if daemon_support.failed:
             print("--- halfwayd stderr ---\n" + daemon.stderr()[-3000:])
 
 
@@ -247,7 +247,7 @@ def check_cli(url, client, default_scene, scratch):
     for n in range(3):
         path = os.path.join(scratch, f"cli-{n}.json")
         with open(path, "w") as file:
-            file.write(check_daemon.scene_with(80, 80, light_red=0.1 * (n + 1)))
+            file.write(daemon_support.scene_with(80, 80, light_red=0.1 * (n + 1)))
         scenes.append(path)
     one = os.path.join(scratch, "one.png")
     done = cli(url, "render", scenes[0], "-o", one)
@@ -333,7 +333,7 @@ def main():
         print(__doc__)
         return 2
     binary = sys.argv[1]
-    with open(check_daemon.DEFAULT_SCENE_PATH) as file:
+    with open(daemon_support.DEFAULT_SCENE_PATH) as file:
         default_scene = file.read()
     started = time.monotonic()
     with tempfile.TemporaryDirectory() as scratch:
@@ -348,14 +348,14 @@ def main():
                 check_cli(url, client, default_scene, scratch)
         finally:
             check(daemon.stop() == 0, "daemon exits 0 on SIGTERM")
-            if check_daemon.failed:
+            if daemon_support.failed:
                 print("--- halfwayd stderr ---\n" + daemon.stderr()[-3000:])
         check_retries(binary)
         check_pip_install(scratch)
         check_types(scratch)
-    print(f"python_client: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"python_client: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

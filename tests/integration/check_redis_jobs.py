@@ -19,7 +19,7 @@ folder, so a restart keeps its data) and replicas A and B on port 0 sharing it:
   job_store_unavailable with Retry-After, /v1/render still 200, the reconnect logged at most
   about once a second; restarted: readiness comes back and the jobs acknowledged before the
   stop complete.
-Standard library only; reuses check_daemon.py's helpers.
+Standard library only; reuses daemon_support.py's helpers.
 """
 
 import json
@@ -33,8 +33,8 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import (Daemon, check, metric, post_job, problem, scrape,  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import (Daemon, check, metric, post_job, problem, scrape,  # noqa: E402
                           wait_until)
 
 CLAIM_AFTER_MS = 1000
@@ -205,11 +205,11 @@ def holder_of(replicas, timeout=20):
 
 def moderately_slow_scene(light_red):
     """About a second on llvmpipe on 2 cores: 1 M triangles at 2048 x 2048, 4 samples."""
-    return check_daemon.slow_scene(slices=1024, stacks=512, light_red=light_red)
+    return daemon_support.slow_scene(slices=1024, stacks=512, light_red=light_red)
 
 
 def check_cross_replica_reads(a, b):
-    scene = check_daemon.scene_with(160, 120, 1, light_red=0.3)
+    scene = daemon_support.scene_with(160, 120, 1, light_red=0.3)
     status, headers, expected = a.render(scene)
     check(status == 200, "reads: a direct /v1/render", status)
     render_etag = headers.get("etag")
@@ -315,7 +315,7 @@ def check_max_deliveries(binary, redis):
     poison = ["--inject-hang-every=1", "--abort-on-hang", "--render-timeout-ms=300"]
     first = replica(binary, redis, "P1", *poison, database=1)
     wait_ready(first, "deliveries")
-    job_id = post_job(first, check_daemon.scene_with(64, 64))[2].get("id", "")
+    job_id = post_job(first, daemon_support.scene_with(64, 64))[2].get("id", "")
     check(len(job_id) == 32, "deliveries: the job is accepted", job_id)
     store = Resp(redis.port, 1)
     current = first
@@ -416,7 +416,7 @@ def check_stream_bounds(a, b, redis):
 def check_redis_down(a, b, redis):
     # Acknowledged before the stop: one running, one waiting.
     scene = moderately_slow_scene(0.75)
-    quick = check_daemon.scene_with(96, 64, 1, light_red=0.9)
+    quick = daemon_support.scene_with(96, 64, 1, light_red=0.9)
     running = [post_job(a, scene)[2].get("id", "") for _ in range(2)]
     check(wait_until(lambda: busy(a) == 1 and busy(b) == 1, 20, 0.01),
           "down: both replicas render one job each")
@@ -443,7 +443,7 @@ def check_redis_down(a, b, redis):
     problem(*b.request("DELETE", f"/v1/jobs/{running[0]}"), 503, "job_store_unavailable",
             "down: DELETE /v1/jobs/{id}")
     status, _, image = a.render(quick)
-    check(status == 200 and image.startswith(check_daemon.PNG_SIGNATURE),
+    check(status == 200 and image.startswith(daemon_support.PNG_SIGNATURE),
           "down: /v1/render still renders", status)
     time.sleep(max(0.0, 3 - (time.monotonic() - stopped_at)))
     down_for = time.monotonic() - stopped_at
@@ -496,9 +496,9 @@ def main():
                 daemon.stop(15)
         redis.stop()
         shutil.rmtree(folder, ignore_errors=True)
-    print(f"check_redis_jobs: {check_daemon.passed} passed, {check_daemon.failed} failed in "
+    print(f"check_redis_jobs: {daemon_support.passed} passed, {daemon_support.failed} failed in "
           f"{time.monotonic() - started:.1f} s")
-    return 0 if check_daemon.failed == 0 else 1
+    return 0 if daemon_support.failed == 0 else 1
 
 
 if __name__ == "__main__":

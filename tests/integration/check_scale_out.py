@@ -41,8 +41,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402 - the one check() and its counts
-from check_daemon import check, wait_until  # noqa: E402
+import daemon_support  # noqa: E402 - the one check() and its counts
+from daemon_support import check, wait_until  # noqa: E402
 from check_redis_jobs import RedisServer, Resp  # noqa: E402
 from scale_out_support import NGINX_CONF, Nginx, Replica  # noqa: E402
 
@@ -266,7 +266,7 @@ def check_sync_kill(binary, scratch):
                 server.stop()
         for replica in replicas:
             replica.stop(30)
-        if check_daemon.failed:
+        if daemon_support.failed:
             for replica in replicas:
                 print(f"--- {replica.name}\n{replica.stderr()[-1500:]}")
 
@@ -433,7 +433,7 @@ def check_async_jobs(binary, redis_binary, scratch):
         for replica in replicas:
             replica.stop(30)
         redis.stop()
-        if check_daemon.failed:
+        if daemon_support.failed:
             for replica in replicas:
                 print(f"--- {replica.name}\n{replica.stderr()[-1500:]}")
 
@@ -452,8 +452,8 @@ def main():
         part_a = time.monotonic() - started
         check_async_jobs(sys.argv[1], redis_binary, scratch)
     print(f"scale-out: part (a) {part_a:.1f} s, part (b) {time.monotonic() - started - part_a:.1f} s")
-    print(f"scale-out: {check_daemon.passed} passed, {check_daemon.failed} failed ({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    print(f"scale-out: {daemon_support.passed} passed, {daemon_support.failed} failed ({time.monotonic() - started:.1f} s)")
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

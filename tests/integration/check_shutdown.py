@@ -13,8 +13,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, busy_workers, check, post_job, slow_scene, wait_until  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, busy_workers, check, post_job, slow_scene, wait_until  # noqa: E402
 
 
 def main():
@@ -44,11 +44,11 @@ def main():
     log = daemon.stderr()
     check("cancelled 3 queued job(s)" in log, "shutdown: the log says how many were cancelled")
     check("drained, exiting" in log, "shutdown: the drain ended before the exit")
-    print(f"shutdown: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"shutdown: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    if check_daemon.failed:
+    if daemon_support.failed:
         print(log[-3000:])
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

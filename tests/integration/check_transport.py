@@ -15,7 +15,7 @@ obsolete line folding is 400; a malformed chunked body is 400 with a log line; a
 extension is 400 long before it is sent, a 2 KiB one 400, a short one served; trailers count
 against --max-header-bytes; a request whose headers already decide its answer (404, 405, 415, a
 body on a GET route) gets it at once, with no 100 Continue and without its body read; --static
-serves no dotfile or dot-folder. Standard library only; helpers from check_daemon.py.
+serves no dotfile or dot-folder. Standard library only; helpers from daemon_support.py.
 """
 
 import os
@@ -29,11 +29,11 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, problem, raw_exchange  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check, problem, raw_exchange  # noqa: E402
 
 MIB = 1 << 20
-DEFAULT_SCENE_PATH = check_daemon.DEFAULT_SCENE_PATH
+DEFAULT_SCENE_PATH = daemon_support.DEFAULT_SCENE_PATH
 
 
 def read_response(sock, timeout=30):
@@ -205,7 +205,7 @@ def check_connection_limit(binary):
         for sock in held:
             sock.close()
         # Every slot comes back when its connection ends.
-        check(check_daemon.wait_until(
+        check(daemon_support.wait_until(
             lambda: gauge(daemon.request("GET", "/metrics")[2].decode(),
                           "halfway_connections") == 1, timeout=5),
               "halfway_connections falls back to 1 (the scrape's own) once they close")
@@ -229,7 +229,7 @@ def check_descriptor_exhaustion(binary):
         # Enough to use up every descriptor and leave 40 connections waiting in the backlog.
         for _ in range(fd_limit - in_use + 40):
             held.append(socket.create_connection((daemon.host, daemon.port), timeout=10))
-        check(check_daemon.wait_until(lambda: len(os.listdir(f"/proc/{pid}/fd")) >= fd_limit - 1,
+        check(daemon_support.wait_until(lambda: len(os.listdir(f"/proc/{pid}/fd")) >= fd_limit - 1,
                                       timeout=10),
               "the daemon's descriptors are used up", len(os.listdir(f"/proc/{pid}/fd")))
         time.sleep(0.3)
@@ -254,7 +254,7 @@ def check_descriptor_exhaustion(binary):
         for sock in held:
             sock.close()
         held = []
-        served = check_daemon.wait_until(
+        served = daemon_support.wait_until(
             lambda: daemon.request("GET", "/healthz", timeout=5)[0] == 200, timeout=15,
             interval=0.2)
         check(served, "once the connections close the daemon serves again")
@@ -484,9 +484,9 @@ def main():
     check_connection_limit(binary)
     check_descriptor_exhaustion(binary)
     check_body_budget(binary)
-    print(f"transport: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"transport: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ usage: check_workers.py HALFWAYD
 
 CHECK_WORKERS_DAEMON_ARGS (split on spaces) is added to the cancellation daemon's flags:
 "--draw-batch-triangles=0" (no batches) shows that the latency checks fail without them.
-Reuses check_daemon.py's helpers. Standard library only.
+Reuses daemon_support.py's helpers. Standard library only.
 """
 
 import json
@@ -33,8 +33,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import check_daemon  # noqa: E402
-from check_daemon import Daemon, check, metric, problem, scrape, wait_until  # noqa: E402
+import daemon_support  # noqa: E402
+from daemon_support import Daemon, check, metric, problem, scrape, wait_until  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 CANCEL_LIMIT_S = 0.100
@@ -43,7 +43,7 @@ CANCEL_LIMIT_S = 0.100
 def million_triangle_scene(light_red):
     """2 x 1024 x 511 = 1,046,528 triangles at 2048 x 2048 with 4 samples: about a second on
     llvmpipe on 2 cores, and within every default limit (max_tessellation 2^20)."""
-    return check_daemon.slow_scene(slices=1024, stacks=512, light_red=light_red)
+    return daemon_support.slow_scene(slices=1024, stacks=512, light_red=light_red)
 
 
 class ReadyzPoller:
@@ -161,7 +161,7 @@ def check_cancellation(binary):
         poller.close()
     finally:
         check(daemon.stop() == 0, "cancel daemon exits 0")
-        if check_daemon.failed:
+        if daemon_support.failed:
             print("--- halfwayd stderr (cancel) ---\n" + daemon.stderr()[-3000:])
 
 
@@ -208,7 +208,7 @@ def check_watchdog(binary, default_scene):
         poller.close()
     finally:
         check(daemon.stop() == 0, "hang daemon exits 0 with a hung thread abandoned")
-        if check_daemon.failed:
+        if daemon_support.failed:
             print("--- halfwayd stderr (hang) ---\n" + daemon.stderr()[-3000:])
 
     daemon = Daemon(binary, "--workers=1", "--render-timeout-ms=400", "--inject-hang-every=1",
@@ -261,7 +261,7 @@ def check_faults(binary, default_scene):
                       "fault alloc: the renderer it may have left broken was replaced")
         finally:
             check(daemon.stop() == 0, f"fault {kind}: daemon exits 0")
-            if check_daemon.failed:
+            if daemon_support.failed:
                 print(f"--- halfwayd stderr (fault {kind}) ---\n" + daemon.stderr()[-3000:])
 
 
@@ -295,7 +295,7 @@ def check_outcome_after_deadline(binary, default_scene):
               metric(samples, "halfway_jobs_total", status="deadline_exceeded"))
     finally:
         check(daemon.stop() == 0, "late outcome: daemon exits 0")
-        if check_daemon.failed:
+        if daemon_support.failed:
             print("--- halfwayd stderr (late outcome) ---\n" + daemon.stderr()[-3000:])
 
 
@@ -347,7 +347,7 @@ def main():
         print(__doc__)
         return 2
     binary = sys.argv[1]
-    with open(check_daemon.DEFAULT_SCENE_PATH) as file:
+    with open(daemon_support.DEFAULT_SCENE_PATH) as file:
         default_scene = file.read()
     started = time.monotonic()
     check_priority(binary, default_scene)
@@ -355,9 +355,9 @@ def main():
     check_outcome_after_deadline(binary, default_scene)
     check_watchdog(binary, default_scene)
     check_cancellation(binary)
-    print(f"workers: {check_daemon.passed} passed, {check_daemon.failed} failed "
+    print(f"workers: {daemon_support.passed} passed, {daemon_support.failed} failed "
           f"({time.monotonic() - started:.1f} s)")
-    return 1 if check_daemon.failed else 0
+    return 1 if daemon_support.failed else 0
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 # The independent CPU references of tests/support (lighting, ray casting, error metrics),
 # checked by hand.
-halfway_add_gtest(reference_lighting_test TIER unit
+halfway_add_gtest(reference_lighting_test
     SOURCES
         default_scene_test.cpp
         degenerate_test.cpp

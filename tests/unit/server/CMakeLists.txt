@@ -2,7 +2,7 @@
 # job store's retention, Accept negotiation, the canary's pixel check,
 # single flight, the result cache, the route table, CORS and the shared responses, the request
 # screening before a body is read, static file paths and the transport's shared budget.
-halfway_add_gtest(server_test TIER unit
+halfway_add_gtest(server_test
     SOURCES
         canary_check_test.cpp
         cors_test.cpp
@@ -28,7 +28,7 @@ target_include_directories(server_test PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 # The importer subprocess of POST /v1/meshes (server/src/meshes/model_import_process.cpp) against the
 # real halfway-import-worker and against stand-in scripts that sleep, crash, detach, echo or
 # stop reading. Only that source, so that it builds whatever else of the daemon is changing.
-halfway_add_gtest(model_import_process_test TIER unit
+halfway_add_gtest(model_import_process_test
     SOURCES model_import_process_test.cpp ${PROJECT_SOURCE_DIR}/server/src/meshes/model_import_process.cpp
     LIBS nlohmann_json::nlohmann_json)
 target_include_directories(model_import_process_test PRIVATE ${PROJECT_SOURCE_DIR}/server/include

@@ -11,7 +11,7 @@
 namespace halfway::protocol {
 
 // Every limit of docs/protocol.md section 6, one type, one set of documented defaults
-// (docs/limits.md repeats this table; tests/unit/limits_test.cpp keeps the two in step).
+// (docs/limits.md repeats this table; tests/unit/protocol/limits_test.cpp keeps the two in step).
 // The scene parser enforces the scene limits; the daemon enforces the others and reports all
 // of them in /v1/info through to_json().
 struct limits {

@@ -7,8 +7,8 @@
 // These are the numbers as published, the bottom's four patches included. The "teapot" primitive
 // (docs/geometry.md) evaluates them; tests check that the patches join without gaps, that the model
 // is as symmetric as the real teapot and that its bounding box is the known one
-// (tests/unit/geometry/teapot_test.cpp). No code here: the data is shared by the renderer and by
-// the accuracy suite's independent ground truth.
+// (tests/unit/renderer/geometry/teapot_test.cpp). No code here: the data is shared by the renderer
+// and by the accuracy suite's independent ground truth.
 
 #include <array>
 #include <cstddef>

@@ -44,7 +44,7 @@ struct render_options {
     // silhouette samples change, those where the depth-tested image shows a back face through
     // its own front face by rounding (6 of the 84 corpus scenes, 2 to 18 bytes each;
     // docs/performance.md). Off, the pixels are exactly the depth-tested ones of the baseline
-    // (tests/pixel_identity).
+    // (tests/integration/pixel_identity).
     bool cull_back_faces = false;
     // Every object drawn with the depth test on and no face culled, whatever the scene: the
     // reference that the work renderer/draw_rules.hpp leaves out is checked against; the

@@ -5,7 +5,7 @@ warning. Also checks what the linter does not: no $ref leaves the document.
 
 usage: check_openapi.py DUMP_OPENAPI_EXE
 
-Redocly comes from this folder's package-lock.json (`npm ci --prefix tests/openapi`, which
+Redocly comes from this folder's package-lock.json (`npm ci --prefix tests/unit/openapi`, which
 ./run.sh test runs). Without it installed the test is skipped (exit 77) and says how to install
 it; CI always installs it, so there it runs."""
 
@@ -37,7 +37,7 @@ def main():
         sys.exit(__doc__)
     if not os.path.exists(REDOCLY):
         print("SKIP: Redocly CLI is not installed here; run "
-              "`npm ci --prefix tests/openapi` (./run.sh test does)")
+              "`npm ci --prefix tests/unit/openapi` (./run.sh test does)")
         return SKIP
     text = subprocess.run([sys.argv[1]], check=True, capture_output=True, text=True).stdout
     document = json.loads(text)

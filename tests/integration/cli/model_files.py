@@ -1,5 +1,5 @@
 """Small model files in every format `halfway import` reads, written by the tests that need
-them (tests/cli/check_import.py, tests/integration/check_mesh_import.py): an OBJ cube with its
+them (tests/integration/cli/check_import.py, tests/integration/check_mesh_import.py): an OBJ cube with its
 MTL, an STL tetrahedron, a PLY house of a quad and a triangle, an OFF pyramid, and a glTF quad
 under a translated parent and a scaled child (embedded buffer, and the same as GLB).
 Standard library only."""

@@ -7,4 +7,4 @@ add_dependencies(halfway_unit_tests dump_openapi)
 add_test(NAME openapi_lint
          COMMAND ${HALFWAY_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_openapi.py
                  $<TARGET_FILE:dump_openapi>)
-set_tests_properties(openapi_lint PROPERTIES LABELS unit TIMEOUT 120 SKIP_RETURN_CODE 77)
+set_tests_properties(openapi_lint PROPERTIES LABELS ${halfway_test_tier} TIMEOUT 120 SKIP_RETURN_CODE 77)

@@ -1,4 +1,4 @@
-halfway_add_gtest(geometry_test TIER unit
+halfway_add_gtest(geometry_test
     SOURCES
         auto_tessellation_test.cpp
         camera_matrices_test.cpp

@@ -106,7 +106,7 @@ def circles(edges):
 
 
 def main():
-    root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "..")
+    root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "..", "..")
     faults = check(os.path.abspath(root))
     for fault in faults:
         print(fault)

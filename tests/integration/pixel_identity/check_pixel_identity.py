@@ -16,7 +16,7 @@ The scenes (the current tree's files, the same text for both builds):
                    C++ source), each with "shading" set to the mode, as that test renders them
   standard/s1..s4  bench/standard_scenes.hpp's S1-S4 as `bench_load --print 0` writes them
 Each is rendered to PNG by HALFWAY (`halfway render`, one invocation a group with -o DIR), the
-PNG decoded by the examples test's decoder (tests/examples/check_examples.py: RGB gets alpha
+PNG decoded by the examples test's decoder (tests/integration/examples/check_examples.py: RGB gets alpha
 255) and the SHA-256 of its RGBA bytes compared with the manifest's, exactly. A scene whose text
 is not the one the manifest was made from fails too: its digest says nothing about the new text
 (make the manifest again, below). A scene the manifest does not know is listed, not compared.
@@ -31,8 +31,8 @@ A mismatch writes DIFF_DIR/GROUP/NAME.png (this build's render) and, with --base
 this build | difference, as the examples test draws it) and the differing pixels' count and
 largest channel difference.
 
-Make the manifest with the baseline build (tests/pixel_identity/README.md has the commands):
-    check_pixel_identity.py --write tests/pixel_identity/baseline_89b3fb5.json \\
+Make the manifest with the baseline build (tests/integration/pixel_identity/README.md has the commands):
+    check_pixel_identity.py --write tests/integration/pixel_identity/baseline_89b3fb5.json \\
         /work/base-89b3fb5/build/tools/halfway build/bench/bench_load \\
         --baseline-commit 89b3fb5 --one-per-invocation
 """
@@ -48,8 +48,8 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tests", "examples"))
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "tests", "integration", "examples"))
 from check_examples import compare, read_png, write_diff  # noqa: E402
 
 ACCURACY_SOURCE = os.path.join(ROOT, "tests", "gl", "accuracy_test.cpp")
@@ -349,7 +349,7 @@ def write_manifest(arguments):
                 ["git", "-C", ROOT, "rev-parse", arguments.baseline_commit], check=True,
                 capture_output=True, text=True).stdout.strip(),
             "renderer": renderer_description(arguments.halfway, work),
-            "made_with": "tests/pixel_identity/check_pixel_identity.py --write (see its usage)",
+            "made_with": "tests/integration/pixel_identity/check_pixel_identity.py --write (see its usage)",
             "digests": "SHA-256 of the decoded 8-bit RGBA bytes, rows top to bottom (an RGB PNG "
                        "gets alpha 255); opaque_colour_sha256: the same with the RGB of every "
                        "pixel whose alpha is not 255 set to 0",
@@ -461,7 +461,7 @@ def main():
                         help="one `halfway render` a scene (a tool from before several scenes "
                              "went to one -o DIR)")
     parser.add_argument("--manifest",
-                        default=os.path.join(ROOT, "tests", "pixel_identity",
+                        default=os.path.join(ROOT, "tests", "integration", "pixel_identity",
                                              "baseline_89b3fb5.json"))
     parser.add_argument("--baseline-halfway", help="draw each mismatch's difference with it")
     parser.add_argument("halfway")

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Holds protocol/scene.schema.json and the scene parser to each other.
 
-    /usr/bin/python3 tests/schema/check_schema.py build/tools/halfway
-    /usr/bin/python3 tests/schema/check_schema.py --schema-only
+    /usr/bin/python3 tests/unit/schema/check_schema.py build/tools/halfway
+    /usr/bin/python3 tests/unit/schema/check_schema.py --schema-only
 
 Needs only Debian's python3-jsonschema (4.10, Draft202012Validator); resolves no remote
 references. The parser is reached through its CLI: `halfway validate --jsonl FILE...` prints
@@ -59,7 +59,7 @@ import jsonschema
 from jsonschema import Draft202012Validator
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 SCHEMA_PATH = os.path.join(ROOT, "protocol", "scene.schema.json")
 SCENES = os.path.join(ROOT, "tests", "data", "scenes")
 VALID_DIR = os.path.join(SCENES, "valid")

@@ -90,7 +90,7 @@ def check(root):
 
 
 def main():
-    root = pathlib.Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else SELF.parents[2]
+    root = pathlib.Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else SELF.parents[3]
     faults = check(root)
     for fault in faults:
         print(fault)

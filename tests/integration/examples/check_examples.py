@@ -28,14 +28,14 @@ import sys
 import time
 import zlib
 
-ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", ".."))
 EXAMPLES = os.path.join(ROOT, "examples")
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
-sys.path.insert(0, os.path.join(ROOT, "tests", "schema"))
+sys.path.insert(0, os.path.join(ROOT, "tests", "unit", "schema"))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 import check_schema  # noqa: E402
 import make_web_gallery  # noqa: E402
-from check_daemon import Daemon  # noqa: E402
+from daemon_support import Daemon  # noqa: E402
 
 # The tolerance. A pixel "differs" when one of its channels (R, G, B, A; an RGB image has alpha
 # 255) is more than CHANNEL_TOLERANCE 8-bit levels from the committed image. An example fails
