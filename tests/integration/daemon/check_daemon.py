@@ -52,6 +52,10 @@ def check_on_shared_daemon(daemon, halfway, default_scene, scratch, areas):
     if "api" in areas:
         api.check_basics(daemon, halfway, default_scene, scratch)
     if "metrics" in areas:
+        if "api" not in areas:
+            # The metrics check counts the default scene's program as cached, as api's renders
+            # leave it.
+            daemon.render(default_scene)
         metrics.check_metrics(daemon, default_scene)
     if "routes" in areas:
         routes.check_openapi(daemon, default_scene)
