@@ -43,7 +43,7 @@ struct render_options {
     // buffer (renderer/geometry/draw_rules.hpp): far less work a frame, but a few silhouette
     // samples change, those where the depth-tested image shows a back face through its own
     // front face by rounding (docs/performance.md has both). Off, the pixels are exactly the
-    // depth-tested ones that tests/pixel_identity holds.
+    // depth-tested ones that tests/integration/pixel_identity holds.
     bool cull_back_faces = false;
     // Every object drawn with the depth test on and no face culled, whatever the scene: the
     // reference that the work renderer/geometry/draw_rules.hpp leaves out is checked against; the
