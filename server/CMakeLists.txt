@@ -39,9 +39,12 @@ add_library(halfway_server
     src/jobs/job_store.cpp
     src/jobs/local_job_service.cpp
     src/jobs/redis_client.cpp
+    src/jobs/redis_job_consumer.cpp
+    src/jobs/redis_job_fields.cpp
     src/jobs/redis_job_service.cpp
     src/jobs/render_flights.cpp
     src/jobs/result_cache.cpp
+    src/jobs/scene_pricing.cpp
     src/jobs/worker_pool.cpp
     src/meshes/mesh_library.cpp
     src/meshes/model_import_process.cpp
@@ -69,6 +72,12 @@ halfway_target_defaults(halfway_server)
 # (openapi_document.cpp). route_table_test holds it to the routes.
 halfway_embed(TARGET halfway_server NAMESPACE halfway::server SYMBOL openapi_json
               FILE openapi.json)
+# The shared job store's Lua scripts (server/src/jobs/redis_scripts.hpp), loaded into Redis by
+# redis_job_service.
+foreach(script prelude add start finish cancel view heartbeat)
+    halfway_embed(TARGET halfway_server NAMESPACE halfway::server::redis_scripts
+                  SYMBOL ${script}_lua FILE src/jobs/redis_scripts/${script}.lua)
+endforeach()
 
 add_executable(halfwayd src/daemon/halfwayd_main.cpp)
 target_link_libraries(halfwayd PRIVATE halfway::server)

@@ -64,7 +64,24 @@ app_state::app_state(server_config configuration)
         jobs = std::make_unique<local_job_service>(retention, queue, metrics, renders_in_flight,
                                                    draining);
     } else {
-        jobs = std::make_unique<redis_job_service>(*this, retention);
+        jobs = std::make_unique<redis_job_service>(
+            redis_job_dependencies{.settings = {.url = config.job_store,
+                                                .timeout = config.job_store_timeout,
+                                                .claim_after = config.claim_after,
+                                                .max_deliveries = config.max_deliveries,
+                                                .stream_max_length = config.job_stream_max_length,
+                                                .stream_max_bytes = config.job_stream_max_bytes,
+                                                .shared_mesh_ttl = config.shared_mesh_ttl,
+                                                .parse_threads = config.parse_threads,
+                                                .retention = retention},
+                                   .instance = instance,
+                                   .queue = queue,
+                                   .workers = workers,
+                                   .metrics = metrics,
+                                   .parsers = parsers,
+                                   .scenes = scenes(),
+                                   .draining = draining,
+                                   .in_flight = renders_in_flight});
     }
     uploaded_meshes.share_through(jobs.get());
 }

@@ -42,6 +42,8 @@ void render(const state_ptr& state, const exchange_ptr& request);
 void post_job(const state_ptr& state, const exchange_ptr& request);
 void job(const state_ptr& state, const exchange_ptr& request, std::string_view id);
 void job_image(const state_ptr& state, const exchange_ptr& request, std::string_view id);
+// The body of GET /v1/jobs/{id} for the job `id`, however the job service keeps it.
+nlohmann::json job_status_document(std::string_view id, const job_store::job_view& job);
 
 // meshes_endpoint.cpp: POST /v1/meshes, GET/HEAD/DELETE /v1/meshes/{id}.
 void post_mesh(const state_ptr& state, const exchange_ptr& request);

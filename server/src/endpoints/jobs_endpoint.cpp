@@ -41,32 +41,8 @@ void answer_status(const exchange& request, const std::string& key, const find_a
         request.respond(no_such_job(key, version));
         return;
     }
-    const auto& found = answer.job;
-    const std::string location = location_of(key);
-    nlohmann::json status{{"id", key},
-                          {"status", status_name(found->phase)},
-                          {"media_type", renderer::media_type(found->format)},
-                          {"href", location}};
-    if (found->queue_ms) {
-        status["queue_ms"] = *found->queue_ms;
-    }
-    if (found->render_ms) {
-        status["render_ms"] = *found->render_ms;
-    }
-    if (found->encode_ms) {
-        status["encode_ms"] = *found->encode_ms;
-    }
-    if (found->phase == job_phase::done) {
-        status["image"] = location + std::string(image_suffix);
-    }
-    if (!found->tessellation.empty()) {
-        status["tessellation"] = found->tessellation;
-    }
-    if (found->error) {
-        const protocol::fault fault{*found->error, std::nullopt, found->detail};
-        status["error"] = protocol::problem_document(std::span(&fault, 1));
-    }
-    request.respond(json_response(http::status::ok, status, version));
+    request.respond(
+        json_response(http::status::ok, job_status_document(key, *answer.job), version));
 }
 
 void answer_image(const exchange& request, const std::string& key, const find_answer& answer) {
@@ -132,6 +108,35 @@ void answer_image(const exchange& request, const std::string& key, const find_an
 }
 
 } // namespace
+
+nlohmann::json job_status_document(std::string_view id, const job_store::job_view& job) {
+    const std::string key(id);
+    const std::string location = location_of(key);
+    nlohmann::json status{{"id", key},
+                          {"status", status_name(job.phase)},
+                          {"media_type", renderer::media_type(job.format)},
+                          {"href", location}};
+    if (job.queue_ms) {
+        status["queue_ms"] = *job.queue_ms;
+    }
+    if (job.render_ms) {
+        status["render_ms"] = *job.render_ms;
+    }
+    if (job.encode_ms) {
+        status["encode_ms"] = *job.encode_ms;
+    }
+    if (job.phase == job_phase::done) {
+        status["image"] = location + std::string(image_suffix);
+    }
+    if (!job.tessellation.empty()) {
+        status["tessellation"] = job.tessellation;
+    }
+    if (job.error) {
+        const protocol::fault fault{*job.error, std::nullopt, job.detail};
+        status["error"] = protocol::problem_document(std::span(&fault, 1));
+    }
+    return status;
+}
 
 void post_job(const state_ptr& state, const exchange_ptr& request) {
     accept_render_request(state, request, [state, request](render_request accepted) {

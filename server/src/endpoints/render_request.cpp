@@ -4,6 +4,7 @@
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http/http_negotiation.hpp>
 #include <halfway/server/http/responses.hpp>
+#include <halfway/server/jobs/scene_pricing.hpp>
 #include <halfway/server/ops/build_info.hpp>
 
 #include <cmath>
@@ -19,16 +20,14 @@ struct parse_result {
     std::optional<response> refusal;
 };
 
-parse_result parse_and_price(app_state& state, const exchange& request,
-                             renderer::image_format format, std::chrono::milliseconds deadline) {
+parse_result accept_scene(app_state& state, const exchange& request, renderer::image_format format,
+                          std::chrono::milliseconds deadline) {
     const auto version = request.version();
     const auto& body = request.message().body();
-    auto parsed =
-        protocol::parse_scene(body, state.config.limits, &state.meshes, &state.uploaded_meshes);
+    auto [parsed, cost] = parse_and_price(body, format, state.scenes());
     if (!parsed.value) {
         return {.accepted = std::nullopt, .refusal = problem_response(parsed.faults, version)};
     }
-    const double cost = renderer::estimate_render_ms(*parsed.value, format, state.cost_model);
     if (cost > state.config.max_render_cost_ms) {
         const protocol::fault fault{
             protocol::error_code::too_costly, std::string(),
@@ -95,7 +94,7 @@ void accept_render_request(const state_ptr& state, const exchange_ptr& request,
                pending = std::move(pending), on_accepted = std::move(on_accepted)]() mutable {
                   parse_result result;
                   try {
-                      result = parse_and_price(*state, *request, format, deadline);
+                      result = accept_scene(*state, *request, format, deadline);
                   } catch (const std::exception& error) {
                       // std::bad_alloc on a huge body and the like: this request fails, nobody
                       // else.

@@ -4,23 +4,6 @@
 
 namespace halfway::server {
 
-std::string_view status_name(job_phase phase) {
-    switch (phase) {
-    case job_phase::queued:
-        return "queued";
-    case job_phase::running:
-        return "running";
-    case job_phase::done:
-        return "done";
-    case job_phase::failed:
-    case job_phase::deadline_exceeded:
-        return "failed";
-    case job_phase::cancelled:
-        return "cancelled";
-    }
-    return "failed";
-}
-
 job_store::job_store(budget limits, metrics_registry& metrics)
     : limits_(limits), metrics_(metrics) {}
 

@@ -1,386 +1,62 @@
-#include <halfway/protocol/parse.hpp>
-#include <halfway/renderer/prediction/render_cost.hpp>
-#include <halfway/server/app/app_state.hpp>
+#include "jobs/redis_scripts.hpp"
+
 #include <halfway/server/jobs/redis_job_service.hpp>
 #include <halfway/server/ops/logger.hpp>
 
 #include <algorithm>
-#include <charconv>
 #include <cstdio>
-#include <exception>
-#include <iostream>
+#include <stdexcept>
 
 namespace halfway::server {
-
-namespace redis_jobs {
-
-keys::keys(std::string prefix)
-    : stream(prefix + ":jobs"), group("renderers"), stream_bytes(prefix + ":jobs:bytes"),
-      results(prefix + ":results"), results_bytes(prefix + ":results:bytes"),
-      charges(prefix + ":results:charges"), job_prefix(prefix + ":job:"),
-      mesh_prefix(prefix + ":mesh:") {}
-
-bool is_job_id(std::string_view id) {
-    return id.size() == 32 && std::all_of(id.begin(), id.end(), [](char c) {
-               return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-           });
-}
-
-std::string_view status_field(job_phase phase) {
-    switch (phase) {
-    case job_phase::queued:
-        return "queued";
-    case job_phase::running:
-        return "running";
-    case job_phase::done:
-        return "done";
-    case job_phase::failed:
-        return "failed";
-    case job_phase::cancelled:
-        return "cancelled";
-    case job_phase::deadline_exceeded:
-        return "deadline_exceeded";
-    }
-    return "failed";
-}
-
-std::optional<job_phase> phase_from_status_field(std::string_view text) {
-    for (const auto phase :
-         {job_phase::queued, job_phase::running, job_phase::done, job_phase::failed,
-          job_phase::cancelled, job_phase::deadline_exceeded}) {
-        if (status_field(phase) == text) {
-            return phase;
-        }
-    }
-    return std::nullopt;
-}
-
-namespace {
-
-std::string number_text(double value) {
-    std::array<char, 64> text{};
-    const auto result = std::to_chars(text.data(), text.data() + text.size(), value);
-    return std::string(text.data(), result.ptr);
-}
-
-std::optional<double> number_field(const std::optional<std::string>& text, std::string_view name) {
-    if (!text) {
-        return std::nullopt;
-    }
-    double value = 0;
-    const auto [end, error] = std::from_chars(text->data(), text->data() + text->size(), value);
-    if (error != std::errc{} || end != text->data() + text->size()) {
-        throw redis_error("the job record's " + std::string(name) + " is not a number: '" +
-                          text->substr(0, 40) + "'");
-    }
-    return value;
-}
-
-constexpr std::array<std::string_view, 11> record_view_fields{
-    "status", "format", "etag",         "queue_ms",      "render_ms", "encode_ms",
-    "error",  "detail", "tessellation", "shading_error", "image"};
-
-} // namespace
-
-std::vector<std::pair<std::string, std::string>> finished_fields(job_phase phase,
-                                                                 const job_outcome& outcome) {
-    std::vector<std::pair<std::string, std::string>> fields;
-    fields.emplace_back("status", std::string(status_field(phase)));
-    fields.emplace_back("queue_ms", number_text(outcome.queue_ms));
-    if (phase == job_phase::done) {
-        fields.emplace_back("render_ms", number_text(outcome.render_ms));
-        fields.emplace_back("encode_ms", number_text(outcome.encode_ms));
-        fields.emplace_back("image", std::string(outcome.bytes.begin(), outcome.bytes.end()));
-    }
-    if (outcome.error) {
-        fields.emplace_back("error", std::string(protocol::describe(*outcome.error).name));
-    }
-    fields.emplace_back("detail", outcome.detail);
-    if (!outcome.tessellation.empty()) {
-        fields.emplace_back("tessellation", outcome.tessellation);
-    }
-    if (!outcome.shading_error.empty()) {
-        fields.emplace_back("shading_error", outcome.shading_error);
-    }
-    return fields;
-}
-
-std::span<const std::string_view> view_fields(bool with_image) {
-    return std::span(record_view_fields).first(record_view_fields.size() - (with_image ? 0 : 1));
-}
-
-job_store::job_view decode_view(std::string id,
-                                std::span<const std::optional<std::string>> values) {
-    if (values.size() < view_fields(false).size()) {
-        throw redis_error("the job record came with " + std::to_string(values.size()) +
-                          " fields, not " + std::to_string(view_fields(false).size()));
-    }
-    job_store::job_view view;
-    view.id = std::move(id);
-    const auto phase = values[0] ? phase_from_status_field(*values[0]) : std::nullopt;
-    if (!phase) {
-        throw redis_error("the job record's status is not one of this daemon's: '" +
-                          values[0].value_or("(none)").substr(0, 40) + "'");
-    }
-    view.phase = *phase;
-    const auto format = values[1] ? renderer::format_from_name(*values[1]) : std::nullopt;
-    if (!format) {
-        throw redis_error("the job record's format is not png, exr or tiff: '" +
-                          values[1].value_or("(none)").substr(0, 40) + "'");
-    }
-    view.format = *format;
-    view.etag = values[2].value_or("");
-    view.queue_ms = number_field(values[3], "queue_ms");
-    view.render_ms = number_field(values[4], "render_ms");
-    view.encode_ms = number_field(values[5], "encode_ms");
-    if (values[6]) {
-        view.error = protocol::error_code_from_name(*values[6]);
-        if (!view.error) {
-            throw redis_error("the job record's error is no error code: '" +
-                              values[6]->substr(0, 40) + "'");
-        }
-    }
-    view.detail = values[7].value_or("");
-    view.tessellation = values[8].value_or("");
-    view.shading_error = values[9].value_or("");
-    if (values.size() > 10 && values[10] && view.phase == job_phase::done) {
-        view.image = std::make_shared<const std::string>(*values[10]);
-    }
-    if (view.phase == job_phase::done && values.size() > 10 && !view.image) {
-        throw redis_error("the job record is done but holds no image");
-    }
-    return view;
-}
-
-} // namespace redis_jobs
 
 namespace {
 
 using clock = std::chrono::steady_clock;
 
-// Every script gets the same KEYS (job record, stream, stream bytes, results, results bytes,
-// charges) and starts its ARGV with (id, group, retention ms, result byte bound, job key
-// prefix); its own arguments follow from ARGV[6]. TIME is Redis's clock, so replicas never
-// compare their own clocks.
-constexpr std::string_view script_prelude = R"lua(
-local job, stream, stream_bytes = KEYS[1], KEYS[2], KEYS[3]
-local results, results_bytes, charges = KEYS[4], KEYS[5], KEYS[6]
-local id, group = ARGV[1], ARGV[2]
-local retention, bound, job_prefix = tonumber(ARGV[3]), tonumber(ARGV[4]), ARGV[5]
-local function now_ms()
-  local t = redis.call('TIME')
-  return tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-end
-local function live(status) return status == 'queued' or status == 'running' end
--- The job's stream entry is acknowledged and deleted: it no longer counts against the bounds.
-local function drop_entry(entry, scene_bytes)
-  if not entry or entry == '' then return end
-  redis.call('XACK', stream, group, entry)
-  if redis.call('XDEL', stream, entry) == 1 then
-    if redis.call('DECRBY', stream_bytes, tonumber(scene_bytes) or 0) < 0 then
-      redis.call('SET', stream_bytes, 0)
-    end
-  end
-end
-local function forget_result(other)
-  local charge = tonumber(redis.call('HGET', charges, other) or '0')
-  redis.call('HDEL', charges, other)
-  redis.call('ZREM', results, other)
-  if charge > 0 then redis.call('DECRBY', results_bytes, charge) end
-end
--- A live job ends: its fields, its retention from now, its charge against the byte bound; past
--- the bound the earliest ended results go (never this one).
-local function end_job(now, fields)
-  redis.call('HSET', job, unpack(fields))
-  local charged = 512 + redis.call('HSTRLEN', job, 'image') + redis.call('HSTRLEN', job, 'detail')
-  redis.call('HSET', job, 'charged', charged, 'ended_ms', now)
-  redis.call('PEXPIRE', job, retention)
-  for _, old in ipairs(redis.call('ZRANGEBYSCORE', results, '-inf', now - retention,
-                                  'LIMIT', 0, 256)) do
-    forget_result(old)
-  end
-  redis.call('ZADD', results, now, id)
-  redis.call('HSET', charges, id, charged)
-  local total = redis.call('INCRBY', results_bytes, charged)
-  while total > bound do
-    local oldest = redis.call('ZRANGE', results, 0, 0)[1]
-    if not oldest or oldest == id then break end
-    redis.call('DEL', job_prefix .. oldest)
-    forget_result(oldest)
-    total = tonumber(redis.call('GET', results_bytes) or '0')
-  end
-end
-local deadline_fields = {'status', 'deadline_exceeded', 'error', 'deadline_exceeded',
-                         'detail', 'the job did not finish within its deadline'}
-)lua";
+} // namespace
 
-// ARGV[6..]: format, etag, deadline ms, poster, scene, max length, max bytes.
-constexpr std::string_view add_script = R"lua(
-if redis.call('EXISTS', job) == 1 then return {'taken'} end
-local scene = ARGV[10]
-local length = redis.call('XLEN', stream)
-local bytes = tonumber(redis.call('GET', stream_bytes) or '0')
-if length >= tonumber(ARGV[11]) or (length > 0 and bytes + #scene > tonumber(ARGV[12])) then
-  return {'full', length, bytes}
-end
-local now = now_ms()
-local deadline = now + tonumber(ARGV[8])
-local entry = redis.call('XADD', stream, '*', 'id', id, 'scene', scene)
-redis.call('HSET', job, 'status', 'queued', 'format', ARGV[6], 'etag', ARGV[7],
-           'posted_ms', now, 'deadline_ms', deadline, 'poster', ARGV[9], 'entry', entry,
-           'scene_bytes', #scene, 'deliveries', 0)
-redis.call('PEXPIRE', job, deadline - now + retention)
-redis.call('INCRBY', stream_bytes, #scene)
-return {'queued', entry}
-)lua";
-
-// ARGV[6..]: entry, instance, max deliveries, scene bytes.
-constexpr std::string_view start_script = R"lua(
-local entry = ARGV[6]
-local record = redis.call('HMGET', job, 'status', 'deadline_ms', 'posted_ms', 'format', 'holder')
-if not record[1] then drop_entry(entry, ARGV[9]); return {'gone'} end
-if not live(record[1]) then drop_entry(entry, ARGV[9]); return {'ended'} end
-local now = now_ms()
-if now >= tonumber(record[2]) then
-  end_job(now, deadline_fields)
-  drop_entry(entry, ARGV[9])
-  return {'ended'}
-end
-local deliveries = redis.call('HINCRBY', job, 'deliveries', 1)
-if deliveries > tonumber(ARGV[8]) then
-  end_job(now, {'status', 'failed', 'error', 'render_failed', 'detail',
-    'the job was handed to a renderer ' .. (deliveries - 1) ..
-    ' times (--max-deliveries) and none finished it: each replica stopped (died or stalled) ' ..
-    'while it held the job, the last one ' .. (record[5] or '(none)')})
-  drop_entry(entry, ARGV[9])
-  return {'exhausted', deliveries - 1}
-end
-redis.call('HSET', job, 'status', 'running', 'holder', ARGV[7])
-return {'render', deliveries, now, record[3], record[2], record[4], record[5] or ''}
-)lua";
-
-// ARGV[6..]: entry, scene bytes, then field, value pairs.
-constexpr std::string_view finish_script = R"lua(
-drop_entry(ARGV[6], ARGV[7])
-local status = redis.call('HGET', job, 'status')
-if not status then return 'gone' end
-if not live(status) then return 'lost' end
-local fields = {}
-for i = 8, #ARGV do fields[#fields + 1] = ARGV[i] end
-end_job(now_ms(), fields)
-return 'stored'
-)lua";
-
-constexpr std::string_view cancel_script = R"lua(
-local record = redis.call('HMGET', job, 'status', 'entry', 'scene_bytes')
-if not record[1] then return 0 end
-if live(record[1]) then
-  end_job(now_ms(), {'status', 'cancelled'})
-  drop_entry(record[2], record[3])
-  return 1
-end
-redis.call('DEL', job)
-forget_result(id)
-return 2
-)lua";
-
-// ARGV[6..]: the fields to read. Returns {1 if this read decided the deadline, fields}.
-constexpr std::string_view view_script = R"lua(
-local record = redis.call('HMGET', job, 'status', 'deadline_ms', 'entry', 'scene_bytes')
-if not record[1] then return false end
-local decided = 0
-if live(record[1]) then
-  local now = now_ms()
-  if now >= tonumber(record[2]) then
-    end_job(now, deadline_fields)
-    drop_entry(record[3], record[4])
-    decided = 1
-  end
-end
-return {decided, redis.call('HMGET', job, unpack(ARGV, 6))}
-)lua";
-
-// ARGV[6..]: instance, then (id, entry) pairs. Renews this replica's claim on the entries
-// (XCLAIM with idle 0 resets their idle time) and returns each job's status ('gone': expired
-// or removed).
-constexpr std::string_view heartbeat_script = R"lua(
-local claim = {'XCLAIM', stream, group, ARGV[6], 0}
-for i = 7, #ARGV, 2 do claim[#claim + 1] = ARGV[i + 1] end
-claim[#claim + 1] = 'JUSTID'
-redis.call(unpack(claim))
-local statuses = {}
-for i = 7, #ARGV, 2 do
-  statuses[#statuses + 1] = redis.call('HGET', job_prefix .. ARGV[i], 'status') or 'gone'
-end
-return statuses
-)lua";
-
-std::string script_source(redis_job_service::script which) {
-    using script = redis_job_service::script;
+std::string redis_job_service::script_source(script which) {
     std::string_view body;
     switch (which) {
     case script::add:
-        body = add_script;
+        body = redis_scripts::add_lua();
         break;
     case script::start:
-        body = start_script;
+        body = redis_scripts::start_lua();
         break;
     case script::finish:
-        body = finish_script;
+        body = redis_scripts::finish_lua();
         break;
     case script::cancel:
-        body = cancel_script;
+        body = redis_scripts::cancel_lua();
         break;
     case script::view:
-        body = view_script;
+        body = redis_scripts::view_lua();
         break;
     case script::heartbeat:
-        body = heartbeat_script;
+        body = redis_scripts::heartbeat_lua();
         break;
     case script::count:
         break;
     }
-    return std::string(script_prelude) + std::string(body);
+    return std::string(redis_scripts::prelude_lua()) + std::string(body);
 }
 
-// The stream entry's fields as {name: value}; nullopt for an entry whose data is gone.
-struct stream_entry {
-    std::string entry;
-    std::string id;
-    std::string scene;
-};
-std::optional<stream_entry> read_entry(redis_value raw) {
-    if (!raw.is_array() || raw.size() < 2 || !raw[1].is_array()) {
-        return std::nullopt;
-    }
-    stream_entry parsed;
-    parsed.entry = std::string(raw[0].text());
-    const auto fields = raw[1];
-    for (std::size_t i = 0; i + 1 < fields.size(); i += 2) {
-        if (fields[i].text() == "id") {
-            parsed.id = std::string(fields[i + 1].text());
-        } else if (fields[i].text() == "scene") {
-            parsed.scene = std::string(fields[i + 1].text());
-        }
-    }
-    return parsed;
-}
-
-} // namespace
-
-redis_job_service::redis_job_service(app_state& state, job_store::budget retention)
-    : state_(state), retention_(retention), endpoint_([&] {
-          auto parsed = parse_redis_url(state.config.job_store);
+redis_job_service::redis_job_service(redis_job_dependencies uses)
+    : uses_(std::move(uses)), endpoint_([this] {
+          auto parsed = parse_redis_url(settings_.url);
           if (!parsed.endpoint) {
               throw std::invalid_argument("--job-store: " + parsed.error);
           }
           return *parsed.endpoint;
       }()),
       retention_ms_(std::to_string(
-          std::chrono::duration_cast<std::chrono::milliseconds>(retention.retention).count())),
-      result_bytes_bound_(std::to_string(retention.bytes)),
-      heartbeat_every_(std::clamp(state.config.claim_after / 4, std::chrono::milliseconds(10),
-                                  std::chrono::milliseconds(100))) {
+          std::chrono::duration_cast<std::chrono::milliseconds>(settings_.retention.retention)
+              .count())),
+      result_bytes_bound_(std::to_string(settings_.retention.bytes)),
+      heartbeat_every_(std::clamp(settings_.claim_after / 4, std::chrono::milliseconds(10),
+                                  std::chrono::milliseconds(100))),
+      claim_every_(std::max(heartbeat_every_, settings_.claim_after / 4)) {
     down_reason_ = "not connected yet to " + endpoint_.display();
     down_since_ = clock::now();
 }
@@ -404,7 +80,7 @@ void redis_job_service::stop() {
 }
 
 redis_connection::observer redis_job_service::observer() {
-    return [metrics = &state_.metrics](double ms, bool ok) {
+    return [metrics = &uses_.metrics](double ms, bool ok) {
         metrics->observe_job_store_round_trip(ms, ok);
     };
 }
@@ -417,12 +93,12 @@ void redis_job_service::log(const std::string& text) {
         return;
     }
     std::string line =
-        "halfwayd: " + state_.instance + ": job store " + endpoint_.display() + ": " + text;
+        "halfwayd: " + uses_.instance + ": job store " + endpoint_.display() + ": " + text;
     if (suppressed_logs_ != 0) {
         line += " (" + std::to_string(suppressed_logs_) + " more such lines in the last second)";
     }
     log_event(log_level::warning, "job_store", line,
-              {{"instance", state_.instance},
+              {{"instance", uses_.instance},
                {"job_store", endpoint_.display()},
                {"detail", text},
                {"suppressed", static_cast<std::int64_t>(suppressed_logs_)}});
@@ -480,10 +156,10 @@ nlohmann::json redis_job_service::describe() const {
                                {"group", keys_.group},
                                {"up", !down.has_value()},
                                {"stream_length", stream_length_.load()},
-                               {"claim_after_ms", state_.config.claim_after.count()},
-                               {"max_deliveries", state_.config.max_deliveries},
-                               {"stream_max_length", state_.config.job_stream_max_length},
-                               {"stream_max_bytes", state_.config.job_stream_max_bytes}};
+                               {"claim_after_ms", settings_.claim_after.count()},
+                               {"max_deliveries", settings_.max_deliveries},
+                               {"stream_max_length", settings_.stream_max_length},
+                               {"stream_max_bytes", settings_.stream_max_bytes}};
     if (down) {
         description["reason"] = *down;
     }
@@ -505,7 +181,7 @@ redis_connection redis_job_service::borrow(bool& reused) {
     }
     reused = false;
     try {
-        return redis_connection::open(endpoint_, state_.config.job_store_timeout, observer());
+        return redis_connection::open(endpoint_, settings_.timeout, observer());
     } catch (const redis_error& error) {
         mark_down(error.what());
         log(error.what());
@@ -519,7 +195,7 @@ void redis_job_service::give_back(redis_connection connection) {
     }
     const std::lock_guard lock(pool_mutex_);
     // More than the threads that use the pool would ever hold at once is never kept.
-    if (idle_.size() < std::max<std::size_t>(4, state_.config.parse_threads + 2)) {
+    if (idle_.size() < std::max<std::size_t>(4, settings_.parse_threads + 2)) {
         idle_.push_back(std::move(connection));
     }
 }
@@ -604,8 +280,8 @@ std::string redis_job_service::new_id() {
 
 void redis_job_service::submit(job_submission job, net::any_io_executor executor,
                                std::function<void(submit_answer)> done) {
-    if (state_.draining.load()) {
-        state_.metrics.count_rejected();
+    if (uses_.draining.load()) {
+        uses_.metrics.count_rejected();
         done({.id = std::nullopt,
               .refusal = {.why = job_refusal::kind::draining,
                           .detail = "the daemon is shutting down"}});
@@ -615,20 +291,20 @@ void redis_job_service::submit(job_submission job, net::any_io_executor executor
         done({.id = std::nullopt, .refusal = unavailable(*down)});
         return;
     }
-    net::post(state_.parsers, [this, job = std::move(job), executor,
-                               done = std::move(done)]() mutable {
+    net::post(uses_.parsers, [this, job = std::move(job), executor,
+                              done = std::move(done)]() mutable {
         submit_answer answer{.id = std::nullopt, .refusal = {}};
         try {
             const std::string deadline_ms = std::to_string(job.deadline.count());
-            const std::string max_length = std::to_string(state_.config.job_stream_max_length);
-            const std::string max_bytes = std::to_string(state_.config.job_stream_max_bytes);
+            const std::string max_length = std::to_string(settings_.stream_max_length);
+            const std::string max_bytes = std::to_string(settings_.stream_max_bytes);
             const std::string format(renderer::format_name(job.format));
             // 128 random bits collide never in practice; the script still refuses a taken id.
             for (int attempt = 0; attempt < 3 && !answer.id; ++attempt) {
                 const std::string id = new_id();
                 const std::string key = keys_.job(id);
                 auto arguments = common_arguments(id);
-                arguments.insert(arguments.end(), {format, job.etag, deadline_ms, state_.instance,
+                arguments.insert(arguments.end(), {format, job.etag, deadline_ms, uses_.instance,
                                                    job.scene_text, max_length, max_bytes});
                 const auto reply = with_connection([&](redis_connection& connection) {
                     return run(connection, script::add, job_keys(key), arguments);
@@ -637,7 +313,7 @@ void redis_job_service::submit(job_submission job, net::any_io_executor executor
                 if (verdict == "queued") {
                     answer.id = id;
                 } else if (verdict == "full") {
-                    state_.metrics.count_rejected();
+                    uses_.metrics.count_rejected();
                     answer.refusal = {
                         .why = job_refusal::kind::queue_full,
                         .detail = "the shared job stream is full: " +
@@ -670,8 +346,8 @@ void redis_job_service::find(std::string id, bool with_image, net::any_io_execut
         done({.job = std::nullopt, .refusal = unavailable(*down)});
         return;
     }
-    net::post(state_.parsers, [this, id = std::move(id), with_image, executor,
-                               done = std::move(done)]() mutable {
+    net::post(uses_.parsers, [this, id = std::move(id), with_image, executor,
+                              done = std::move(done)]() mutable {
         find_answer answer;
         try {
             const std::string key = keys_.job(id);
@@ -683,7 +359,7 @@ void redis_job_service::find(std::string id, bool with_image, net::any_io_execut
             });
             if (!reply.value().is_nil()) {
                 if (reply.value()[0].integer() == 1) {
-                    state_.metrics.count_deadline_exceeded();
+                    uses_.metrics.count_deadline_exceeded();
                 }
                 const auto values_reply = reply.value()[1];
                 std::vector<std::optional<std::string>> values;
@@ -713,7 +389,7 @@ void redis_job_service::remove(std::string id, net::any_io_executor executor,
         return;
     }
     net::post(
-        state_.parsers, [this, id = std::move(id), executor, done = std::move(done)]() mutable {
+        uses_.parsers, [this, id = std::move(id), executor, done = std::move(done)]() mutable {
             remove_answer answer;
             try {
                 const std::string key = keys_.job(id);
@@ -723,7 +399,7 @@ void redis_job_service::remove(std::string id, net::any_io_executor executor,
                 switch (reply.value().integer()) {
                 case 1:
                     // The holder, wherever it is, stops the render at its next heartbeat.
-                    state_.metrics.count_cancelled(metrics_registry::cancel_reason::deleted);
+                    uses_.metrics.count_cancelled(metrics_registry::cancel_reason::deleted);
                     answer.result = job_store::delete_result::cancelled;
                     break;
                 case 2:
@@ -740,156 +416,6 @@ void redis_job_service::remove(std::string id, net::any_io_executor executor,
                 done(std::move(answer));
             });
         });
-}
-
-// ---- the consumer thread -------------------------------------------------------------------
-
-void redis_job_service::connect_consumer(redis_connection& connection) {
-    connection = redis_connection::open(endpoint_, state_.config.job_store_timeout, observer());
-    // The group from the stream's first entry on, so that jobs posted before any replica ever
-    // ran are delivered too; a group that exists already is kept as it is.
-    auto created =
-        connection.command({"XGROUP", "CREATE", keys_.stream, keys_.group, "0", "MKSTREAM"});
-    if (created.value().is_error() && created.value().text().find("BUSYGROUP") != 0) {
-        created.expect_ok("creating the consumer group");
-    }
-    std::vector<std::string> sources;
-    std::vector<std::vector<std::string_view>> loads;
-    for (std::size_t i = 0; i < shas_.size(); ++i) {
-        sources.push_back(script_source(static_cast<script>(i)));
-    }
-    for (const auto& source : sources) {
-        loads.push_back({"SCRIPT", "LOAD", source});
-    }
-    const auto replies = connection.pipeline(loads);
-    const std::lock_guard lock(scripts_mutex_);
-    for (std::size_t i = 0; i < replies.size(); ++i) {
-        replies[i].expect_ok("loading the job store's scripts");
-        shas_[i] = std::string(replies[i].value().text());
-    }
-}
-
-std::size_t redis_job_service::free_slots() {
-    const std::size_t workers = state_.workers.size();
-    std::size_t held = 0;
-    {
-        const std::lock_guard lock(held_mutex_);
-        held = held_.size();
-    }
-    const std::size_t local = state_.workers.busy_count() + state_.queue.depth();
-    const std::size_t by_held = workers > held ? workers - held : 0;
-    const std::size_t by_local = workers > local ? workers - local : 0;
-    return std::min(by_held, by_local);
-}
-
-void redis_job_service::take(redis_connection& connection, redis_value entries, bool claimed) {
-    const std::string instance = state_.instance;
-    const std::string max_deliveries = std::to_string(state_.config.max_deliveries);
-    for (std::size_t i = 0; i < entries.size(); ++i) {
-        auto entry = read_entry(entries[i]);
-        if (!entry || !redis_jobs::is_job_id(entry->id)) {
-            if (entry) {
-                // Not an entry this code wrote: acknowledged and dropped, never looped on.
-                connection.command({"XACK", keys_.stream, keys_.group, entry->entry});
-                connection.command({"XDEL", keys_.stream, entry->entry});
-            }
-            continue;
-        }
-        {
-            const std::lock_guard lock(held_mutex_);
-            if (held_.count(entry->id) != 0) {
-                continue; // ours already: our own claim came back to us
-            }
-        }
-        const std::string key = keys_.job(entry->id);
-        const std::string scene_bytes = std::to_string(entry->scene.size());
-        auto arguments = common_arguments(entry->id);
-        arguments.insert(arguments.end(), {entry->entry, instance, max_deliveries, scene_bytes});
-        const auto reply = run(connection, script::start, job_keys(key), arguments);
-        const auto verdict = reply.value()[0].text();
-        if (verdict == "exhausted") {
-            state_.metrics.count_deliveries_exhausted();
-            log("job " + entry->id + " failed: handed to renderers " +
-                std::to_string(reply.value()[1].integer()) + " times (--max-deliveries)");
-            continue;
-        }
-        if (verdict != "render") {
-            continue; // ended meanwhile (cancelled, expired, past its deadline)
-        }
-        if (claimed) {
-            state_.metrics.count_job_claimed();
-            log("claimed job " + entry->id + " from " + std::string(reply.value()[6].text()) +
-                " (its claim was older than --claim-after-ms)");
-        }
-        const auto now_ms = reply.value()[2].integer();
-        const auto posted_ms = reply.value()[3].integer();
-        const auto deadline_ms = reply.value()[4].integer();
-        const auto format = renderer::format_from_name(reply.value()[5].text());
-        {
-            const std::lock_guard lock(held_mutex_);
-            held_[entry->id] = {
-                .entry = entry->entry, .scene_bytes = entry->scene.size(), .ticket = nullptr};
-        }
-        net::post(state_.parsers,
-                  [this, id = entry->id, scene = std::move(entry->scene), now_ms, posted_ms,
-                   deadline_ms, format = format.value_or(renderer::image_format::png)]() mutable {
-                      queue_taken(std::move(id), std::move(scene), now_ms, posted_ms, deadline_ms,
-                                  format);
-                  });
-    }
-}
-
-void redis_job_service::queue_taken(std::string id, std::string scene_text, std::int64_t now_ms,
-                                    std::int64_t posted_ms, std::int64_t deadline_ms,
-                                    renderer::image_format format) {
-    const auto now = clock::now();
-    auto token = std::make_shared<in_flight_token>(state_.renders_in_flight);
-    auto parsed = protocol::parse_scene(scene_text, state_.config.limits, &state_.meshes,
-                                        &state_.uploaded_meshes);
-    if (!parsed.value) {
-        // Another replica accepted it under other limits, or a mesh it names by reference is
-        // gone (evicted or deleted since): this one cannot render it. The latter keeps its
-        // code, which tells the client to upload the mesh again.
-        job_outcome outcome;
-        const bool mesh_gone = !parsed.faults.empty() &&
-                               parsed.faults.front().code == protocol::error_code::unknown_mesh;
-        outcome.error =
-            mesh_gone ? protocol::error_code::unknown_mesh : protocol::error_code::render_failed;
-        outcome.detail = (mesh_gone ? "on replica " + state_.instance + ": "
-                                    : "the scene is refused by the limits of replica " +
-                                          state_.instance + ": ") +
-                         (parsed.faults.empty() ? "" : parsed.faults.front().detail);
-        store_outcome(id, std::move(outcome));
-        return;
-    }
-    render_job job;
-    job.format = format;
-    // Queue wait and deadline count from the POST, on Redis's clock.
-    job.enqueued = now - std::chrono::milliseconds(std::max<std::int64_t>(0, now_ms - posted_ms));
-    job.cost_ms = renderer::estimate_render_ms(*parsed.value, format, state_.cost_model);
-    job.bytes = scene_text.size();
-    job.scene = std::move(*parsed.value);
-    job.ticket =
-        std::make_shared<job_ticket>(now + std::chrono::milliseconds(deadline_ms - now_ms));
-    {
-        const std::lock_guard lock(held_mutex_);
-        const auto held = held_.find(id);
-        if (held == held_.end()) {
-            return; // cancelled while its scene was parsed
-        }
-        held->second.ticket = job.ticket;
-    }
-    // On the worker thread: the outcome goes to the parse pool, which writes it to Redis.
-    job.complete = [this, id, token](job_outcome outcome) {
-        net::post(state_.parsers, [this, id, token, outcome = std::move(outcome)]() mutable {
-            store_outcome(id, std::move(outcome));
-        });
-    };
-    if (state_.queue.try_push(std::move(job)) != job_queue::push_result::queued) {
-        // Full with /v1/render work, or shutting down: the entry stays pending, unrenewed, and
-        // another replica (or this one) claims it after --claim-after-ms.
-        release(id);
-    }
 }
 
 void redis_job_service::store_outcome(const std::string& id, job_outcome outcome) {
@@ -910,7 +436,7 @@ void redis_job_service::store_outcome(const std::string& id, job_outcome outcome
     }
     const std::uint64_t charge =
         job_store::record_overhead_bytes + outcome.bytes.size() + outcome.detail.size();
-    if (phase == job_phase::done && charge > retention_.bytes) {
+    if (phase == job_phase::done && charge > settings_.retention.bytes) {
         // Kept, it would evict every other result and then itself (as job_store does).
         const auto image_bytes = outcome.bytes.size();
         outcome.bytes.clear();
@@ -943,7 +469,7 @@ void redis_job_service::store_outcome(const std::string& id, job_outcome outcome
 
 void redis_job_service::share_mesh(std::string_view id, std::string_view mesh_json) {
     const std::string key = keys_.mesh(id);
-    const std::string ttl = std::to_string(state_.config.shared_mesh_ttl.count());
+    const std::string ttl = std::to_string(settings_.shared_mesh_ttl.count());
     try {
         with_connection([&](redis_connection& connection) {
             return connection.command({"SET", key, mesh_json, "PX", ttl}).expect_ok("SET mesh");
@@ -955,7 +481,7 @@ void redis_job_service::share_mesh(std::string_view id, std::string_view mesh_js
 
 std::optional<std::string> redis_job_service::shared_mesh(std::string_view id) {
     const std::string key = keys_.mesh(id);
-    const std::string ttl = std::to_string(state_.config.shared_mesh_ttl.count());
+    const std::string ttl = std::to_string(settings_.shared_mesh_ttl.count());
     try {
         // GET and the renewal of its time to live in one round trip: a mesh in use stays.
         auto replies = with_connection([&](redis_connection& connection) {
@@ -981,150 +507,6 @@ bool redis_job_service::unshare_mesh(std::string_view id) {
     } catch (const redis_error& error) {
         log("mesh " + std::string(id) + " not deleted from the shared store: " + error.what());
         return false;
-    }
-}
-
-void redis_job_service::release(const std::string& id) {
-    {
-        const std::lock_guard lock(held_mutex_);
-        held_.erase(id);
-        ++releases_;
-    }
-    wake_.notify_all();
-}
-
-void redis_job_service::heartbeat(redis_connection& connection) {
-    std::vector<std::pair<std::string, std::string>> held;
-    {
-        const std::lock_guard lock(held_mutex_);
-        for (const auto& [id, job] : held_) {
-            held.emplace_back(id, job.entry);
-        }
-    }
-    if (held.empty()) {
-        return;
-    }
-    auto arguments = common_arguments("");
-    arguments.push_back(state_.instance);
-    for (const auto& [id, entry] : held) {
-        arguments.push_back(id);
-        arguments.push_back(entry);
-    }
-    const std::string no_job = keys_.job("");
-    const auto reply = run(connection, script::heartbeat, job_keys(no_job), arguments);
-    for (std::size_t i = 0; i < held.size() && i < reply.value().size(); ++i) {
-        const auto status = reply.value()[i].text();
-        if (status == "queued" || status == "running") {
-            continue;
-        }
-        // Cancelled, ended by another replica, past its deadline, or gone: stop rendering it
-        // (the worker stops at its next draw batch, or skips it if it has not started).
-        std::shared_ptr<job_ticket> ticket;
-        {
-            const std::lock_guard lock(held_mutex_);
-            if (const auto found = held_.find(held[i].first); found != held_.end()) {
-                ticket = found->second.ticket;
-            }
-        }
-        if (ticket && ticket->try_finish(job_phase::cancelled)) {
-            release(held[i].first);
-        }
-    }
-}
-
-void redis_job_service::housekeeping(redis_connection& connection) {
-    const auto replies = connection.pipeline(
-        {{"XLEN", keys_.stream}, {"GET", keys_.results_bytes}, {"ZCARD", keys_.results}});
-    stream_length_ = static_cast<std::uint64_t>(replies[0].value().integer());
-    stored_bytes_ = replies[1].value().is_nil()
-                        ? 0
-                        : static_cast<std::uint64_t>(std::max(0LL, replies[1].value().integer()));
-    stored_jobs_ = static_cast<std::size_t>(replies[2].value().integer()) +
-                   static_cast<std::size_t>(stream_length_.load());
-}
-
-void redis_job_service::consume() {
-    redis_connection connection;
-    auto backoff = std::chrono::milliseconds(100);
-    constexpr auto max_backoff = std::chrono::milliseconds(2000);
-    auto next_heartbeat = clock::now();
-    auto next_claim = clock::now();
-    auto next_housekeeping = clock::now();
-    const auto claim_every = std::max(heartbeat_every_, state_.config.claim_after / 4);
-    std::string claim_cursor = "0-0";
-    const std::string block_ms = std::to_string(heartbeat_every_.count());
-    const std::string claim_after_ms = std::to_string(state_.config.claim_after.count());
-
-    // Until `how_long` has passed, a held job ended (a worker is free) or stop().
-    const auto pause = [&](std::chrono::milliseconds how_long) {
-        std::unique_lock lock(held_mutex_);
-        const auto seen = releases_;
-        wake_.wait_for(lock, how_long, [&] { return stopping_.load() || releases_ != seen; });
-    };
-
-    while (!stopping_.load()) {
-        if (!connection) {
-            try {
-                connect_consumer(connection);
-                connection.set_timeout(state_.config.job_store_timeout + heartbeat_every_);
-                backoff = std::chrono::milliseconds(100);
-                mark_up();
-            } catch (const redis_error& error) {
-                connection = redis_connection();
-                mark_down(error.what());
-                log(std::string(error.what()) + "; retrying in " + std::to_string(backoff.count()) +
-                    " ms");
-                pause(backoff);
-                backoff = std::min(backoff * 2, max_backoff);
-                continue;
-            }
-        }
-        try {
-            const auto now = clock::now();
-            if (now >= next_heartbeat) {
-                heartbeat(connection);
-                next_heartbeat = now + heartbeat_every_;
-            }
-            if (now >= next_housekeeping) {
-                housekeeping(connection);
-                next_housekeeping = now + std::chrono::seconds(1);
-            }
-            // A round trip worked: requests may use the store again (a request's failure
-            // marked it down while this connection still worked).
-            mark_up();
-            std::size_t free = state_.draining.load() ? 0 : free_slots();
-            if (free > 0 && now >= next_claim) {
-                const std::string count = std::to_string(free);
-                const auto reply =
-                    connection
-                        .command({"XAUTOCLAIM", keys_.stream, keys_.group, state_.instance,
-                                  claim_after_ms, claim_cursor, "COUNT", count})
-                        .expect_ok("XAUTOCLAIM");
-                claim_cursor = std::string(reply.value()[0].text());
-                take(connection, reply.value()[1], true);
-                if (claim_cursor == "0-0") {
-                    next_claim = now + claim_every;
-                }
-                free = free_slots();
-            }
-            if (free > 0) {
-                const std::string count = std::to_string(free);
-                const auto reply =
-                    connection
-                        .command({"XREADGROUP", "GROUP", keys_.group, state_.instance, "COUNT",
-                                  count, "BLOCK", block_ms, "STREAMS", keys_.stream, ">"})
-                        .expect_ok("XREADGROUP");
-                if (reply.value().is_array() && reply.value().size() > 0) {
-                    take(connection, reply.value()[0][1], false);
-                }
-            } else {
-                pause(heartbeat_every_);
-            }
-        } catch (const redis_error& error) {
-            connection = redis_connection();
-            mark_down(error.what());
-            log(std::string(error.what()) + "; reconnecting");
-        }
     }
 }
 

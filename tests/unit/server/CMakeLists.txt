@@ -9,6 +9,7 @@ halfway_add_gtest(server_test TIER unit
         error_pages_test.cpp
         http_negotiation_test.cpp
         job_queue_test.cpp
+        job_status_test.cpp
         job_store_test.cpp
         job_ticket_test.cpp
         openapi_document_test.cpp

@@ -1,5 +1,5 @@
 #include <halfway/server/jobs/redis_client.hpp>
-#include <halfway/server/jobs/redis_job_service.hpp>
+#include <halfway/server/jobs/redis_job_fields.hpp>
 
 #include <gtest/gtest.h>
 

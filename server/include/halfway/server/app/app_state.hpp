@@ -9,6 +9,7 @@
 #include <halfway/server/jobs/job_service.hpp>
 #include <halfway/server/jobs/render_flights.hpp>
 #include <halfway/server/jobs/result_cache.hpp>
+#include <halfway/server/jobs/scene_pricing.hpp>
 #include <halfway/server/jobs/worker_pool.hpp>
 #include <halfway/server/meshes/mesh_library.hpp>
 #include <halfway/server/ops/metrics.hpp>
@@ -74,6 +75,14 @@ public:
     // Jobs queued or running: /v1/render requests whose answer is not written yet, and
     // /v1/jobs jobs not yet ended. The drain waits for 0.
     std::atomic<std::size_t> renders_in_flight{0};
+
+    // What a scene's text is parsed and priced with (scene_pricing.hpp).
+    scene_sources scenes() {
+        return {.limits = config.limits,
+                .meshes = meshes,
+                .references = uploaded_meshes,
+                .cost_model = cost_model};
+    }
 
     // A fresh request id: a per-process random prefix and a counter.
     std::string next_request_id();

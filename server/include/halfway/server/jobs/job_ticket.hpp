@@ -1,7 +1,9 @@
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <string_view>
 
@@ -22,9 +24,44 @@ constexpr bool is_final(job_phase phase) {
     return phase != job_phase::queued && phase != job_phase::running;
 }
 
-// The `status` of GET /v1/jobs/{id} (docs/protocol.md section 1): a deadline is a failure there,
-// with the error deadline_exceeded.
-std::string_view status_name(job_phase phase);
+// Each phase's two spellings, one row per phase in the order of job_phase.
+// - `api`: the `status` of GET /v1/jobs/{id} (docs/protocol.md section 1). A missed deadline is
+//   a failure there, with the error deadline_exceeded, so that a client reads every failure
+//   from one status and tells them apart by the error.
+// - `stored`: the `status` field of a job's record in the shared store (redis_job_fields.hpp).
+//   It keeps the phase itself, so that a record reads back as the phase it was written with;
+//   the store's scripts test it for a live job and write `deadline_exceeded` when they decide
+//   a deadline.
+struct job_phase_names {
+    job_phase phase;
+    std::string_view api;
+    std::string_view stored;
+};
+inline constexpr std::array<job_phase_names, 6> job_phase_table{{
+    {job_phase::queued, "queued", "queued"},
+    {job_phase::running, "running", "running"},
+    {job_phase::done, "done", "done"},
+    {job_phase::failed, "failed", "failed"},
+    {job_phase::cancelled, "cancelled", "cancelled"},
+    {job_phase::deadline_exceeded, "failed", "deadline_exceeded"},
+}};
+static_assert([] {
+    for (std::size_t i = 0; i < job_phase_table.size(); ++i) {
+        if (static_cast<std::size_t>(job_phase_table[i].phase) != i) {
+            return false;
+        }
+    }
+    return true;
+}());
+
+constexpr const job_phase_names& names_of(job_phase phase) {
+    return job_phase_table[static_cast<std::size_t>(phase)];
+}
+
+// The `status` of GET /v1/jobs/{id}: job_phase_table's `api` spelling.
+constexpr std::string_view status_name(job_phase phase) {
+    return names_of(phase).api;
+}
 
 // The one piece of state that the I/O side and the render worker share for a job. Every
 // decision about how a job ends is a compare-and-swap on it, so exactly one party decides:

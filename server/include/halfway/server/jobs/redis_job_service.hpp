@@ -1,9 +1,15 @@
 #pragma once
 
+#include <halfway/server/http/net.hpp>
+#include <halfway/server/jobs/job_queue.hpp>
 #include <halfway/server/jobs/job_service.hpp>
 #include <halfway/server/jobs/job_store.hpp>
 #include <halfway/server/jobs/job_ticket.hpp>
 #include <halfway/server/jobs/redis_client.hpp>
+#include <halfway/server/jobs/redis_job_fields.hpp>
+#include <halfway/server/jobs/scene_pricing.hpp>
+#include <halfway/server/jobs/worker_pool.hpp>
+#include <halfway/server/ops/metrics.hpp>
 
 #include <array>
 #include <atomic>
@@ -25,49 +31,33 @@
 
 namespace halfway::server {
 
-class app_state;
-
-// What the shared job store keeps in Redis, and how (docs/scaling.md, "The shared job store").
-// Pure functions, tested without a Redis server.
-namespace redis_jobs {
-
-// The key layout. Every key starts with `prefix` ("halfway"); the DB of the URL separates
-// deployments that share a server.
-struct keys {
-    explicit keys(std::string prefix = "halfway");
-    std::string stream;        // PREFIX:jobs, the stream every replica consumes
-    std::string group;         // "renderers", its consumer group (a consumer per --instance)
-    std::string stream_bytes;  // PREFIX:jobs:bytes, scene bytes of the stream's entries
-    std::string results;       // PREFIX:results, ended jobs by end time (ms), a sorted set
-    std::string results_bytes; // PREFIX:results:bytes, what ended jobs are charged
-    std::string charges;       // PREFIX:results:charges, each ended job's charge (a hash)
-    std::string job_prefix;    // PREFIX:job:, followed by the id: a job's record (a hash)
-    std::string job(std::string_view id) const { return job_prefix + std::string(id); }
-    // PREFIX:mesh:, followed by a mesh id (sha256:...): an uploaded mesh's canonical JSON (a
-    // string, TTL --shared-mesh-ttl-ms, renewed by every upload and every read)
-    std::string mesh_prefix;
-    std::string mesh(std::string_view id) const { return mesh_prefix + std::string(id); }
+// The settings of the shared job store: the daemon's (server_config.hpp, where their defaults
+// are), copied by app_state.
+struct redis_job_settings {
+    std::string url;                             // --job-store, redis://...
+    std::chrono::milliseconds timeout{};         // --job-store-timeout-ms
+    std::chrono::milliseconds claim_after{};     // --claim-after-ms
+    std::uint32_t max_deliveries = 0;            // --max-deliveries
+    std::uint64_t stream_max_length = 0;         // --job-stream-max-length
+    std::uint64_t stream_max_bytes = 0;          // --job-stream-max-bytes
+    std::chrono::milliseconds shared_mesh_ttl{}; // --shared-mesh-ttl-ms
+    unsigned parse_threads = 0;  // --parse-threads: bounds the idle connections kept
+    job_store::budget retention; // result_retention_s and result_retention_bytes
 };
 
-// A job id as POST /v1/jobs makes them: 32 lower-case hex digits. Anything else is 404 without
-// a round trip (and never becomes part of a key).
-bool is_job_id(std::string_view id);
-
-// The record's `status` field: queued, running, done, failed, cancelled, deadline_exceeded.
-std::string_view status_field(job_phase phase);
-std::optional<job_phase> phase_from_status_field(std::string_view text);
-
-// The fields an ended job's record gets from its worker's outcome (the image among them when
-// done), as the finish script writes them.
-std::vector<std::pair<std::string, std::string>> finished_fields(job_phase phase,
-                                                                 const job_outcome& outcome);
-// The fields GET reads, in order; `with_image` adds "image" last.
-std::span<const std::string_view> view_fields(bool with_image);
-// A job_view from the values of view_fields (nullopt: the field is not set). Throws redis_error
-// for a record that is not one this code writes.
-job_store::job_view decode_view(std::string id, std::span<const std::optional<std::string>> values);
-
-} // namespace redis_jobs
+// What the shared job store uses of the daemon besides its settings; every member outlives
+// the service (app_state holds them all and stops the service first).
+struct redis_job_dependencies {
+    redis_job_settings settings;
+    std::string instance;       // this replica's name (--instance): logs, consumer, records
+    job_queue& queue;           // where taken jobs are rendered, next to /v1/render work
+    const worker_pool& workers; // how many take from the stream at once
+    metrics_registry& metrics;
+    net::thread_pool& parsers;           // request round trips, scene parses and outcome writes
+    scene_sources scenes;                // what a taken job's scene is parsed and priced with
+    const std::atomic<bool>& draining;   // set: nothing more is taken from the stream
+    std::atomic<std::size_t>& in_flight; // the drain waits for the jobs held here too
+};
 
 // The shared job store (--job-store redis://...): /v1/jobs of every replica in one Redis.
 //
@@ -91,7 +81,7 @@ job_store::job_view decode_view(std::string id, std::span<const std::optional<st
 // connections; the consumer thread has its own connection; every member is thread-safe.
 class redis_job_service final : public job_service {
 public:
-    redis_job_service(app_state& state, job_store::budget retention);
+    explicit redis_job_service(redis_job_dependencies uses);
     ~redis_job_service() override;
 
     void submit(job_submission job, net::any_io_executor executor,
@@ -140,27 +130,46 @@ private:
     job_refusal unavailable(const std::string& why) const;
     void log(const std::string& text);
 
-    // The consumer thread.
+    // What the script `which` runs: the prelude, then its body (redis_scripts.hpp).
+    static std::string script_source(script which);
+
+    // The consumer thread (redis_job_consumer.cpp): reconnects, then rounds of heartbeat,
+    // housekeeping, claiming stale entries and reading new ones, until stop().
+    struct consumer_schedule {
+        std::chrono::steady_clock::time_point next_heartbeat, next_claim, next_housekeeping;
+        std::string claim_cursor = "0-0"; // where XAUTOCLAIM goes on
+    };
     void consume();
+    bool reconnect(redis_connection& connection, std::chrono::milliseconds& backoff);
     void connect_consumer(redis_connection& connection);
+    void consume_round(redis_connection& connection, consumer_schedule& schedule);
+    void claim_stale(redis_connection& connection, std::size_t count, consumer_schedule& schedule,
+                     std::chrono::steady_clock::time_point now);
+    void read_new(redis_connection& connection, std::size_t count);
     void take(redis_connection& connection, redis_value entries, bool claimed);
     void heartbeat(redis_connection& connection);
     void housekeeping(redis_connection& connection);
     std::size_t free_slots();
-    // On the parse pool: parse a taken job's scene and queue it; write a worker's outcome.
+    // Until `how_long` has passed, a held job ended (a worker is free) or stop().
+    void pause(std::chrono::milliseconds how_long);
+    // On the parse pool: parse a taken job's scene and queue it; write a worker's outcome
+    // (redis_job_service.cpp, for it runs the finish script on a pooled connection).
     void queue_taken(std::string id, std::string scene, std::int64_t now_ms, std::int64_t posted_ms,
                      std::int64_t deadline_ms, renderer::image_format format);
     void store_outcome(const std::string& id, job_outcome outcome);
+    // A held job is no longer this replica's: the consumer may take another.
     void release(const std::string& id);
     std::string new_id();
 
-    app_state& state_;
-    const job_store::budget retention_;
+    const redis_job_dependencies uses_;
+    const redis_job_settings& settings_ = uses_.settings;
     const redis_endpoint endpoint_;
     const redis_jobs::keys keys_;
     const std::string retention_ms_;
     const std::string result_bytes_bound_;
     const std::chrono::milliseconds heartbeat_every_;
+    // How often the consumer looks for entries idle past --claim-after-ms (XAUTOCLAIM).
+    const std::chrono::milliseconds claim_every_;
 
     std::mutex pool_mutex_;
     std::vector<redis_connection> idle_;
