@@ -110,9 +110,8 @@ void answer_image(const exchange& request, const std::string& key, const find_an
 } // namespace
 
 nlohmann::json job_status_document(std::string_view id, const job_store::job_view& job) {
-    const std::string key(id);
-    const std::string location = location_of(key);
-    nlohmann::json status{{"id", key},
+    const std::string location = location_of(id);
+    nlohmann::json status{{"id", std::string(id)},
                           {"status", status_name(job.phase)},
                           {"media_type", renderer::media_type(job.format)},
                           {"href", location}};
