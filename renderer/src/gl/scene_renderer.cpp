@@ -445,6 +445,62 @@ std::uint8_t quantize(float c) {
 
 } // namespace
 
+bool is_translucent(const protocol::object& object) {
+    return object.surface.diffuse.a < 1;
+}
+
+// The float framebuffer `raw` (bottom-up rows of supersample columns per pixel, premultiplied)
+// into `picture`'s samples, top-down: the mean of each pixel's columns (a box filter). Float
+// output (EXR) keeps the premultiplied colour, as OpenEXR expects. 8-bit output is straight
+// alpha: only a translucent background makes alpha below 1 (over an opaque one it is 1
+// whatever the objects), so only then is colour divided by alpha, and where nothing covers the
+// pixel (alpha 0) it is the background's colour rather than the premultiplied zero.
+void resolve_float_samples(const std::vector<float>& raw, const protocol::rgba& bg,
+                           bool float_samples, std::uint32_t supersample, image& picture) {
+    const std::size_t channels = picture.channels;
+    const std::size_t image_width = picture.width;
+    const std::size_t height = picture.height;
+    const std::size_t row_pixels = image_width * supersample;
+    picture.premultiplied_alpha = float_samples && channels == 4;
+    const bool straighten = !float_samples && bg.a < 1;
+    const std::array<float, 3> uncovered{static_cast<float>(bg.r), static_cast<float>(bg.g),
+                                         static_cast<float>(bg.b)};
+    std::vector<float> samples(image_width * height * channels);
+    for (std::size_t y = 0; y < height; ++y) {
+        const float* source = raw.data() + (height - 1 - y) * row_pixels * 4;
+        float* out = samples.data() + y * image_width * channels;
+        for (std::size_t x = 0; x < image_width; ++x) {
+            std::array<float, 4> sum{};
+            for (std::size_t k = 0; k < supersample; ++k) {
+                for (std::size_t c = 0; c < 4; ++c) {
+                    sum[c] += source[4 * (x * supersample + k) + c];
+                }
+            }
+            for (float& v : sum) {
+                v /= static_cast<float>(supersample);
+            }
+            const float a = sum[3];
+            if (straighten) {
+                if (a > 0) {
+                    const float inverse = 1.0f / a;
+                    for (std::size_t c = 0; c < 3; ++c) {
+                        sum[c] *= inverse;
+                    }
+                } else {
+                    std::copy(uncovered.begin(), uncovered.end(), sum.begin());
+                }
+            }
+            std::copy_n(sum.begin(), channels, out + channels * x);
+        }
+    }
+    if (float_samples) {
+        picture.samples_float = std::move(samples);
+    } else {
+        picture.samples_8bit.resize(samples.size());
+        std::transform(samples.begin(), samples.end(), picture.samples_8bit.begin(), quantize);
+    }
+}
+
 struct scene_renderer::impl {
     gl_context context;
     std::map<shader_variant, gl_program> programs;
@@ -555,6 +611,35 @@ struct scene_renderer::impl {
     // render()'s work; throws render_stopped when options.should_stop says stop.
     void render_into(const protocol::scene& scene, const render_options& options,
                      render_result& result);
+    // What one render draws, worked out before the first GL call that draws: the framebuffer's
+    // shape (samples made up by supersampled columns past the context's MSAA), the matrices,
+    // each object's uploaded geometry (shared: an entry the cache evicts while this render is
+    // under way stays alive for it) and how it is drawn, and the lights in eye space.
+    struct frame_plan {
+        std::uint32_t supersample = 1;
+        bool opaque = true;
+        bool float_buffer = false;
+        glm::dmat4 view{1.0};
+        glm::dmat4 projection{1.0};
+        std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
+        std::vector<object_draw> draws;
+        render_target::shape key{};
+        std::vector<eye_light> lights;
+    };
+    // The steps of render_into, in order.
+    frame_plan plan_frame(const protocol::scene& scene, const render_options& options,
+                          const stop_poll& stop, render_result& result);
+    bool bind_target(const render_target::shape& key, render_result& result);
+    void clear_target(const protocol::scene& scene, const render_target::shape& key);
+    bool draw_objects(const protocol::scene& scene, const render_options& options,
+                      const frame_plan& plan, const stop_poll& stop, render_result& result);
+    static std::vector<std::size_t> draw_order(const protocol::scene& scene,
+                                               const frame_plan& plan);
+    // One mesh, in one call or, when the render can be stopped, in batches.
+    static void draw_mesh(const uploaded_mesh& mesh, const render_options& options,
+                          const stop_poll& stop, render_result& result);
+    image read_back(const protocol::scene& scene, const render_options& options,
+                    const frame_plan& plan);
     // What a render that stopped part-way may have left bound or enabled goes back to what
     // the next render expects.
     void reset_draw_state();
@@ -631,61 +716,99 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     stop.check();
     const auto start = clock_type::now();
     context.make_current();
-    // Samples beyond what the context's MSAA has (Mesa llvmpipe 22.3.6 stops at 4) are made up
-    // by rendering `supersample` columns per pixel and averaging them at read-back: 8 samples
+    const frame_plan plan = plan_frame(scene, options, stop, result);
+    if (!bind_target(plan.key, result)) {
+        return;
+    }
+    clear_target(scene, plan.key);
+    if (!scene.objects.empty() && !draw_objects(scene, options, plan, stop, result)) {
+        return;
+    }
+    if (options.while_drawing) {
+        glFlush();
+        options.while_drawing();
+    }
+    glFinish();
+    if (auto failure = gl_failure("drawing"); !failure.empty()) {
+        forget_geometry();
+        result.error = failure;
+        return;
+    }
+    result.timings.render_ms = elapsed_ms(start);
+
+    const auto readback_start = clock_type::now();
+    image picture = read_back(scene, options, plan);
+    if (auto failure = gl_failure("reading back"); !failure.empty()) {
+        result.error = failure;
+        return;
+    }
+    result.timings.readback_ms = elapsed_ms(readback_start);
+    result.picture = std::move(picture);
+}
+
+scene_renderer::impl::frame_plan scene_renderer::impl::plan_frame(const protocol::scene& scene,
+                                                                  const render_options& options,
+                                                                  const stop_poll& stop,
+                                                                  render_result& result) {
+    frame_plan plan;
+    // Samples beyond what the context's MSAA has (Mesa llvmpipe stops at 4) are made up by
+    // rendering `supersample` columns per pixel and averaging them at read-back: 8 samples
     // there are 4 MSAA samples in each of 2 columns. Never fewer samples than asked.
     std::uint32_t gl_samples = scene.image.samples;
-    std::uint32_t supersample = 1;
     while (gl_samples > max_samples) {
         gl_samples /= 2;
-        supersample *= 2;
+        plan.supersample *= 2;
     }
-    const bool opaque = scene_is_opaque(scene);
-    const bool float_buffer = options.float_samples || !opaque || supersample > 1;
+    plan.opaque = scene_is_opaque(scene);
     // Opaque 8-bit images are drawn into RGBA8, whose alpha they do not use: llvmpipe stores
     // GL_RGB8 with four bytes a pixel anyway (the same instructions draw both), and RGBA8 reads
     // back as a plain copy where RGB8 goes through a per-pixel format conversion, several times
     // the work of the copy and rgb_rows_top_down together.
     // Translucent ones are composited in premultiplied float so that dividing by alpha at
     // read-back loses nothing (and averaged columns are rounded once, at the end).
+    plan.float_buffer = options.float_samples || !plan.opaque || plan.supersample > 1;
     const double aspect = double(scene.image.width) / double(scene.image.height);
-    const glm::dmat4 view = look_at(scene.view.eye, scene.view.at, scene.view.up);
-    const glm::dmat4 projection = projection_matrix(scene.view, aspect);
+    plan.view = look_at(scene.view.eye, scene.view.at, scene.view.up);
+    plan.projection = projection_matrix(scene.view, aspect);
 
-    // Shared: an entry the cache evicts while this render is under way stays alive for it.
-    std::vector<std::shared_ptr<const uploaded_mesh>> meshes;
-    meshes.reserve(scene.objects.size());
-    std::vector<object_draw> draws;
-    draws.reserve(scene.objects.size());
+    plan.meshes.reserve(scene.objects.size());
+    plan.draws.reserve(scene.objects.size());
     for (const protocol::object& object : scene.objects) {
         stop.check();
         bool hit = false;
-        meshes.push_back(geometry_for(object.shape, hit, options.should_stop));
+        plan.meshes.push_back(geometry_for(object.shape, hit, options.should_stop));
         ++(hit ? result.geometry_hits : result.geometry_misses);
         object_draw draw;
         if (!options.full_pipeline) {
-            draw = plan_object_draw(object, meshes.back()->centre, meshes.back()->half_extent, view,
-                                    scene.view, projection);
+            draw = plan_object_draw(object, plan.meshes.back()->centre,
+                                    plan.meshes.back()->half_extent, plan.view, scene.view,
+                                    plan.projection);
             draw.cull_back_faces = draw.cull_back_faces && options.cull_back_faces;
             draw.front_faces_clockwise = draw.front_faces_clockwise && options.cull_back_faces;
         }
-        draws.push_back(draw);
+        plan.draws.push_back(draw);
     }
-    const bool depth_test = options.full_pipeline || needs_depth_test(scene, draws);
-    const render_target::shape key{scene.image.width * supersample, scene.image.height, gl_samples,
-                                   static_cast<GLenum>(float_buffer ? GL_RGBA32F : GL_RGBA8),
-                                   depth_test};
+    const bool depth_test = options.full_pipeline || needs_depth_test(scene, plan.draws);
+    plan.key = {scene.image.width * plan.supersample, scene.image.height, gl_samples,
+                static_cast<GLenum>(plan.float_buffer ? GL_RGBA32F : GL_RGBA8), depth_test};
+    plan.lights = eye_space_lights(scene, plan.view);
+    return plan;
+}
+
+bool scene_renderer::impl::bind_target(const render_target::shape& key, render_result& result) {
     if (!target || target->key != key) {
         target.reset();
         target = make_target(key, result.error);
         if (!target) {
             result.error += gl_failure("framebuffer");
-            return;
+            return false;
         }
     }
-    const std::vector<eye_light> lights = eye_space_lights(scene, view);
-    const shader_variant variant = variant_of(scene, lights, options);
+    return true;
+}
 
+void scene_renderer::impl::clear_target(const protocol::scene& scene,
+                                        const render_target::shape& key) {
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, target->draw.id());
     glViewport(0, 0, static_cast<GLsizei>(key.width), static_cast<GLsizei>(key.height));
     const protocol::rgba& bg = scene.image.background;
@@ -701,119 +824,126 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     } else {
         glDisable(GL_DEPTH_TEST);
     }
+}
 
-    if (!scene.objects.empty()) {
-        const auto program = program_for(variant, false);
-        if (const auto* failure = std::get_if<std::string>(&program)) {
-            result.error = *failure;
-            return;
-        }
-        const GLuint id = std::get<GLuint>(program);
-        glUseProgram(id);
-        glBindVertexArray(vertex_layout.id());
-        // The draws, and nothing else (the clears above cover the whole image; the resolve and
-        // the read-back below are not scissored), are limited to the pixels the objects' boxes
-        // reach (window_bounds).
-        if (const auto reach = options.full_pipeline
-                                   ? std::nullopt
-                                   : window_bounds_of_objects(scene, meshes, view, projection,
-                                                              key.width, key.height)) {
-            glEnable(GL_SCISSOR_TEST);
-            glScissor(reach->x, reach->y, reach->width, reach->height);
-        }
-        // Opaque objects first in scene order, then the translucent ones back to front by
-        // the eye-space depth of their box centre (docs/protocol.md section 2).
-        std::vector<std::size_t> order(scene.objects.size());
-        std::iota(order.begin(), order.end(), std::size_t{0});
-        std::vector<double> depth(scene.objects.size());
-        for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-            depth[i] = (view * scene.objects[i].model * glm::dvec4(meshes[i]->centre, 1)).z;
-        }
-        const auto translucent = [&](std::size_t i) {
-            return scene.objects[i].surface.diffuse.a < 1;
-        };
-        std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-            if (translucent(a) != translucent(b)) {
-                return !translucent(a);
-            }
-            return translucent(a) && depth[a] < depth[b]; // farther (more negative z) first
-        });
-        for (std::size_t i : order) {
-            const uploaded_mesh& mesh = *meshes[i];
-            if (mesh.index_count == 0) {
-                continue;
-            }
-            if (translucent(i)) {
-                glEnable(GL_BLEND);
-                glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA); // "over" on premultiplied colour
-                glDepthMask(GL_FALSE);
-            } else {
-                glDisable(GL_BLEND);
-                glDepthMask(GL_TRUE);
-            }
-            if (draws[i].cull_back_faces) {
-                glEnable(GL_CULL_FACE);
-                glFrontFace(draws[i].front_faces_clockwise ? GL_CW : GL_CCW);
-            } else {
-                glDisable(GL_CULL_FACE);
-            }
-            set_object_uniforms(id, scene, scene.objects[i], mesh, view, projection, lights);
-            bind_mesh(vertex_layout.id(), mesh);
-            const auto batch_indices = static_cast<GLsizei>(
-                std::min<std::uint64_t>(3 * std::uint64_t{options.draw_batch_triangles},
-                                        std::numeric_limits<GLsizei>::max() / 3 * 3));
-            const bool batched =
-                options.should_stop && batch_indices > 0 && mesh.index_count > batch_indices;
-            if (!batched) {
-                stop.check();
-                glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
-                ++result.draw_batches;
-                continue;
-            }
-            // Two batches in flight at most: batch k is binned while k - 1 rasterises, and
-            // k - 2 has finished before k is drawn. A stop is heard before each batch.
-            fence before_last;
-            fence last;
-            for (GLsizei first = 0; first < mesh.index_count; first += batch_indices) {
-                if (before_last.sync != nullptr) {
-                    glClientWaitSync(before_last.sync, GL_SYNC_FLUSH_COMMANDS_BIT, fence_wait_ns);
-                }
-                // After the wait, which can take a batch's time: a stop that came meanwhile
-                // is heard before more work is queued.
-                stop.check();
-                const GLsizei count = std::min(batch_indices, mesh.index_count - first);
-                // The "pointer" is a byte offset into the bound index buffer.
-                glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
-                               reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first) *
-                                                             sizeof(std::uint32_t)));
-                ++result.draw_batches;
-                before_last = std::move(last);
-                last.reset();
-                last.sync = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
-                glFlush(); // rasterise this batch while the next one is binned
-            }
-        }
-        glDisable(GL_BLEND);
-        glDepthMask(GL_TRUE);
-        glDisable(GL_CULL_FACE);
-        glFrontFace(GL_CCW);
-        glDisable(GL_SCISSOR_TEST);
-        glBindVertexArray(0);
-        glUseProgram(0);
+bool scene_renderer::impl::draw_objects(const protocol::scene& scene, const render_options& options,
+                                        const frame_plan& plan, const stop_poll& stop,
+                                        render_result& result) {
+    const auto program = program_for(variant_of(scene, plan.lights, options), false);
+    if (const auto* failure = std::get_if<std::string>(&program)) {
+        result.error = *failure;
+        return false;
     }
-    if (options.while_drawing) {
-        glFlush();
-        options.while_drawing();
+    const GLuint id = std::get<GLuint>(program);
+    glUseProgram(id);
+    glBindVertexArray(vertex_layout.id());
+    // The draws, and nothing else (the clears cover the whole image; the resolve and the
+    // read-back are not scissored), are limited to the pixels the objects' boxes reach
+    // (window_bounds).
+    if (const auto reach =
+            options.full_pipeline
+                ? std::nullopt
+                : window_bounds_of_objects(scene, plan.meshes, plan.view, plan.projection,
+                                           plan.key.width, plan.key.height)) {
+        glEnable(GL_SCISSOR_TEST);
+        glScissor(reach->x, reach->y, reach->width, reach->height);
     }
-    glFinish();
-    if (auto failure = gl_failure("drawing"); !failure.empty()) {
-        forget_geometry();
-        result.error = failure;
+    for (std::size_t i : draw_order(scene, plan)) {
+        const uploaded_mesh& mesh = *plan.meshes[i];
+        if (mesh.index_count == 0) {
+            continue;
+        }
+        if (is_translucent(scene.objects[i])) {
+            glEnable(GL_BLEND);
+            glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA); // "over" on premultiplied colour
+            glDepthMask(GL_FALSE);
+        } else {
+            glDisable(GL_BLEND);
+            glDepthMask(GL_TRUE);
+        }
+        if (plan.draws[i].cull_back_faces) {
+            glEnable(GL_CULL_FACE);
+            glFrontFace(plan.draws[i].front_faces_clockwise ? GL_CW : GL_CCW);
+        } else {
+            glDisable(GL_CULL_FACE);
+        }
+        set_object_uniforms(id, scene, scene.objects[i], mesh, plan.view, plan.projection,
+                            plan.lights);
+        bind_mesh(vertex_layout.id(), mesh);
+        draw_mesh(mesh, options, stop, result);
+    }
+    glDisable(GL_BLEND);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_CULL_FACE);
+    glFrontFace(GL_CCW);
+    glDisable(GL_SCISSOR_TEST);
+    glBindVertexArray(0);
+    glUseProgram(0);
+    return true;
+}
+
+std::vector<std::size_t> scene_renderer::impl::draw_order(const protocol::scene& scene,
+                                                          const frame_plan& plan) {
+    // Opaque objects first in scene order, then the translucent ones back to front by the
+    // eye-space depth of their box centre (docs/protocol.md section 2).
+    std::vector<std::size_t> order(scene.objects.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::vector<double> depth(scene.objects.size());
+    for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+        depth[i] = (plan.view * scene.objects[i].model * glm::dvec4(plan.meshes[i]->centre, 1)).z;
+    }
+    const auto translucent = [&](std::size_t i) {
+        return is_translucent(scene.objects[i]);
+    };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        if (translucent(a) != translucent(b)) {
+            return !translucent(a);
+        }
+        return translucent(a) && depth[a] < depth[b]; // farther (more negative z) first
+    });
+    return order;
+}
+
+void scene_renderer::impl::draw_mesh(const uploaded_mesh& mesh, const render_options& options,
+                                     const stop_poll& stop, render_result& result) {
+    const auto batch_indices = static_cast<GLsizei>(
+        std::min<std::uint64_t>(3 * std::uint64_t{options.draw_batch_triangles},
+                                std::numeric_limits<GLsizei>::max() / 3 * 3));
+    const bool batched =
+        options.should_stop && batch_indices > 0 && mesh.index_count > batch_indices;
+    if (!batched) {
+        stop.check();
+        glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
+        ++result.draw_batches;
         return;
     }
-    result.timings.render_ms = elapsed_ms(start);
+    // Two batches in flight at most: batch k is binned while k - 1 rasterises, and k - 2 has
+    // finished before k is drawn. A stop is heard before each batch.
+    fence before_last;
+    fence last;
+    for (GLsizei first = 0; first < mesh.index_count; first += batch_indices) {
+        if (before_last.sync != nullptr) {
+            glClientWaitSync(before_last.sync, GL_SYNC_FLUSH_COMMANDS_BIT, fence_wait_ns);
+        }
+        // After the wait, which can take a batch's time: a stop that came meanwhile is heard
+        // before more work is queued.
+        stop.check();
+        const GLsizei count = std::min(batch_indices, mesh.index_count - first);
+        // The "pointer" is a byte offset into the bound index buffer.
+        glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first) *
+                                                     sizeof(std::uint32_t)));
+        ++result.draw_batches;
+        before_last = std::move(last);
+        last.reset();
+        last.sync = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+        glFlush(); // rasterise this batch while the next one is binned
+    }
+}
 
-    const auto readback_start = clock_type::now();
+image scene_renderer::impl::read_back(const protocol::scene& scene, const render_options& options,
+                                      const frame_plan& plan) {
+    const render_target::shape& key = plan.key;
     const auto w = static_cast<GLsizei>(key.width);
     const auto h = static_cast<GLsizei>(key.height);
     if (target->resolved) {
@@ -824,9 +954,9 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     image picture;
     picture.width = scene.image.width;
     picture.height = key.height;
-    picture.channels = opaque ? 3 : 4;
+    picture.channels = plan.opaque ? 3 : 4;
     const std::size_t row_pixels = key.width; // of the framebuffer: supersample x the image
-    if (!float_buffer) {
+    if (!plan.float_buffer) {
         readback_rgba.resize(row_pixels * key.height * 4);
         glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, readback_rgba.data());
         picture.samples_8bit.resize(row_pixels * key.height * 3);
@@ -835,61 +965,12 @@ void scene_renderer::impl::render_into(const protocol::scene& scene, const rende
     } else {
         std::vector<float> raw(row_pixels * key.height * 4);
         glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, raw.data());
-        const std::size_t channels = picture.channels;
-        const std::size_t image_width = picture.width;
-        // Float output (EXR) keeps the framebuffer's premultiplied colour, as OpenEXR expects.
-        // 8-bit output is straight alpha: only a translucent background makes alpha below 1
-        // (over an opaque one it is 1 whatever the objects), so only then is colour divided by
-        // alpha, and where nothing covers the pixel (alpha 0) it is the background's colour
-        // rather than the premultiplied zero.
-        picture.premultiplied_alpha = options.float_samples && channels == 4;
-        const bool straighten = !options.float_samples && bg.a < 1;
-        const std::array<float, 3> uncovered{static_cast<float>(bg.r), static_cast<float>(bg.g),
-                                             static_cast<float>(bg.b)};
-        std::vector<float> samples(image_width * key.height * channels);
-        for (std::size_t y = 0; y < key.height; ++y) {
-            const float* source = raw.data() + (key.height - 1 - y) * row_pixels * 4;
-            float* out = samples.data() + y * image_width * channels;
-            for (std::size_t x = 0; x < image_width; ++x) {
-                // The mean of the pixel's columns, still premultiplied (a box filter).
-                std::array<float, 4> sum{};
-                for (std::size_t k = 0; k < supersample; ++k) {
-                    for (std::size_t c = 0; c < 4; ++c) {
-                        sum[c] += source[4 * (x * supersample + k) + c];
-                    }
-                }
-                for (float& v : sum) {
-                    v /= static_cast<float>(supersample);
-                }
-                const float a = sum[3];
-                if (straighten) {
-                    if (a > 0) {
-                        const float inverse = 1.0f / a;
-                        for (std::size_t c = 0; c < 3; ++c) {
-                            sum[c] *= inverse;
-                        }
-                    } else {
-                        std::copy(uncovered.begin(), uncovered.end(), sum.begin());
-                    }
-                }
-                std::copy_n(sum.begin(), channels, out + channels * x);
-            }
-        }
-        if (options.float_samples) {
-            picture.samples_float = std::move(samples);
-        } else {
-            picture.samples_8bit.resize(samples.size());
-            std::transform(samples.begin(), samples.end(), picture.samples_8bit.begin(), quantize);
-        }
+        resolve_float_samples(raw, scene.image.background, options.float_samples, plan.supersample,
+                              picture);
     }
     glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
-    if (auto failure = gl_failure("reading back"); !failure.empty()) {
-        result.error = failure;
-        return;
-    }
-    result.timings.readback_ms = elapsed_ms(readback_start);
-    result.picture = std::move(picture);
+    return picture;
 }
 
 std::variant<std::vector<glm::vec4>, std::string>

@@ -1,5 +1,6 @@
 #include "jobs/redis_scripts.hpp"
 
+#include <halfway/server/http/pool_then_strand.hpp>
 #include <halfway/server/jobs/redis_job_service.hpp>
 #include <halfway/server/ops/logger.hpp>
 
@@ -291,49 +292,51 @@ void redis_job_service::submit(job_submission job, net::any_io_executor executor
         done({.id = std::nullopt, .refusal = unavailable(*down)});
         return;
     }
-    net::post(uses_.parsers, [this, job = std::move(job), executor,
-                              done = std::move(done)]() mutable {
-        submit_answer answer{.id = std::nullopt, .refusal = {}};
-        try {
-            const std::string deadline_ms = std::to_string(job.deadline.count());
-            const std::string max_length = std::to_string(settings_.stream_max_length);
-            const std::string max_bytes = std::to_string(settings_.stream_max_bytes);
-            const std::string format(renderer::format_name(job.format));
-            // 128 random bits collide never in practice; the script still refuses a taken id.
-            for (int attempt = 0; attempt < 3 && !answer.id; ++attempt) {
-                const std::string id = new_id();
-                const std::string key = keys_.job(id);
-                auto arguments = common_arguments(id);
-                arguments.insert(arguments.end(), {format, job.etag, deadline_ms, uses_.instance,
-                                                   job.scene_text, max_length, max_bytes});
-                const auto reply = with_connection([&](redis_connection& connection) {
-                    return run(connection, script::add, job_keys(key), arguments);
-                });
-                const auto verdict = reply.value()[0].text();
-                if (verdict == "queued") {
-                    answer.id = id;
-                } else if (verdict == "full") {
-                    uses_.metrics.count_rejected();
-                    answer.refusal = {
-                        .why = job_refusal::kind::queue_full,
-                        .detail = "the shared job stream is full: " +
-                                  std::to_string(reply.value()[1].integer()) + " jobs (" +
-                                  "--job-stream-max-length=" + max_length + "), " +
-                                  std::to_string(reply.value()[2].integer()) +
-                                  " bytes of scenes (--job-stream-max-bytes=" + max_bytes + ")"};
-                    break;
+    on_pool_then_strand(
+        uses_.parsers, executor,
+        [this, job = std::move(job)]() mutable {
+            submit_answer answer{.id = std::nullopt, .refusal = {}};
+            try {
+                const std::string deadline_ms = std::to_string(job.deadline.count());
+                const std::string max_length = std::to_string(settings_.stream_max_length);
+                const std::string max_bytes = std::to_string(settings_.stream_max_bytes);
+                const std::string format(renderer::format_name(job.format));
+                // 128 random bits collide never in practice; the script still refuses a taken id.
+                for (int attempt = 0; attempt < 3 && !answer.id; ++attempt) {
+                    const std::string id = new_id();
+                    const std::string key = keys_.job(id);
+                    auto arguments = common_arguments(id);
+                    arguments.insert(arguments.end(),
+                                     {format, job.etag, deadline_ms, uses_.instance, job.scene_text,
+                                      max_length, max_bytes});
+                    const auto reply = with_connection([&](redis_connection& connection) {
+                        return run(connection, script::add, job_keys(key), arguments);
+                    });
+                    const auto verdict = reply.value()[0].text();
+                    if (verdict == "queued") {
+                        answer.id = id;
+                    } else if (verdict == "full") {
+                        uses_.metrics.count_rejected();
+                        answer.refusal = {
+                            .why = job_refusal::kind::queue_full,
+                            .detail = "the shared job stream is full: " +
+                                      std::to_string(reply.value()[1].integer()) + " jobs (" +
+                                      "--job-stream-max-length=" + max_length + "), " +
+                                      std::to_string(reply.value()[2].integer()) +
+                                      " bytes of scenes (--job-stream-max-bytes=" + max_bytes +
+                                      ")"};
+                        break;
+                    }
                 }
+                if (!answer.id && answer.refusal.detail.empty()) {
+                    answer.refusal = unavailable("no free job id after 3 tries");
+                }
+            } catch (const redis_error& error) {
+                answer.refusal = unavailable(unavailable_reason().value_or(error.what()));
             }
-            if (!answer.id && answer.refusal.detail.empty()) {
-                answer.refusal = unavailable("no free job id after 3 tries");
-            }
-        } catch (const redis_error& error) {
-            answer.refusal = unavailable(unavailable_reason().value_or(error.what()));
-        }
-        net::post(executor, [done = std::move(done), answer = std::move(answer)]() mutable {
-            done(std::move(answer));
-        });
-    });
+            return answer;
+        },
+        std::move(done));
 }
 
 void redis_job_service::find(std::string id, bool with_image, net::any_io_executor executor,
@@ -346,36 +349,36 @@ void redis_job_service::find(std::string id, bool with_image, net::any_io_execut
         done({.job = std::nullopt, .refusal = unavailable(*down)});
         return;
     }
-    net::post(uses_.parsers, [this, id = std::move(id), with_image, executor,
-                              done = std::move(done)]() mutable {
-        find_answer answer;
-        try {
-            const std::string key = keys_.job(id);
-            auto arguments = common_arguments(id);
-            const auto fields = redis_jobs::view_fields(with_image);
-            arguments.insert(arguments.end(), fields.begin(), fields.end());
-            const auto reply = with_connection([&](redis_connection& connection) {
-                return run(connection, script::view, job_keys(key), arguments);
-            });
-            if (!reply.value().is_nil()) {
-                if (reply.value()[0].integer() == 1) {
-                    uses_.metrics.count_deadline_exceeded();
+    on_pool_then_strand(
+        uses_.parsers, executor,
+        [this, id = std::move(id), with_image] {
+            find_answer answer;
+            try {
+                const std::string key = keys_.job(id);
+                auto arguments = common_arguments(id);
+                const auto fields = redis_jobs::view_fields(with_image);
+                arguments.insert(arguments.end(), fields.begin(), fields.end());
+                const auto reply = with_connection([&](redis_connection& connection) {
+                    return run(connection, script::view, job_keys(key), arguments);
+                });
+                if (!reply.value().is_nil()) {
+                    if (reply.value()[0].integer() == 1) {
+                        uses_.metrics.count_deadline_exceeded();
+                    }
+                    const auto values_reply = reply.value()[1];
+                    std::vector<std::optional<std::string>> values;
+                    values.reserve(values_reply.size());
+                    for (std::size_t i = 0; i < values_reply.size(); ++i) {
+                        values.push_back(values_reply[i].optional_text());
+                    }
+                    answer.job = redis_jobs::decode_view(id, values);
                 }
-                const auto values_reply = reply.value()[1];
-                std::vector<std::optional<std::string>> values;
-                values.reserve(values_reply.size());
-                for (std::size_t i = 0; i < values_reply.size(); ++i) {
-                    values.push_back(values_reply[i].optional_text());
-                }
-                answer.job = redis_jobs::decode_view(id, values);
+            } catch (const redis_error& error) {
+                answer.refusal = unavailable(unavailable_reason().value_or(error.what()));
             }
-        } catch (const redis_error& error) {
-            answer.refusal = unavailable(unavailable_reason().value_or(error.what()));
-        }
-        net::post(executor, [done = std::move(done), answer = std::move(answer)]() mutable {
-            done(std::move(answer));
-        });
-    });
+            return answer;
+        },
+        std::move(done));
 }
 
 void redis_job_service::remove(std::string id, net::any_io_executor executor,
@@ -388,8 +391,9 @@ void redis_job_service::remove(std::string id, net::any_io_executor executor,
         done({.result = job_store::delete_result::not_found, .refusal = unavailable(*down)});
         return;
     }
-    net::post(
-        uses_.parsers, [this, id = std::move(id), executor, done = std::move(done)]() mutable {
+    on_pool_then_strand(
+        uses_.parsers, executor,
+        [this, id = std::move(id)] {
             remove_answer answer;
             try {
                 const std::string key = keys_.job(id);
@@ -412,10 +416,9 @@ void redis_job_service::remove(std::string id, net::any_io_executor executor,
             } catch (const redis_error& error) {
                 answer.refusal = unavailable(unavailable_reason().value_or(error.what()));
             }
-            net::post(executor, [done = std::move(done), answer = std::move(answer)]() mutable {
-                done(std::move(answer));
-            });
-        });
+            return answer;
+        },
+        std::move(done));
 }
 
 void redis_job_service::store_outcome(const std::string& id, job_outcome outcome) {
