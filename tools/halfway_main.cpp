@@ -24,6 +24,7 @@
 #include <halfway/renderer/gl/scene_renderer.hpp>
 #include <halfway/renderer/prediction/auto_tessellation.hpp>
 #include <halfway/server/http/http_client.hpp>
+#include <halfway/server/ops/clock.hpp>
 
 #include <charconv>
 #include <chrono>
@@ -45,6 +46,7 @@ namespace {
 
 namespace protocol = halfway::protocol;
 namespace renderer = halfway::renderer;
+using halfway::server::milliseconds_since;
 using nlohmann::json;
 
 constexpr int exit_invalid = 1;
@@ -199,11 +201,6 @@ int validate(const std::vector<std::string>& args) {
         }
     }
     return status;
-}
-
-double milliseconds_since(std::chrono::steady_clock::time_point start) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-        .count();
 }
 
 std::optional<renderer::image_format> format_of_path(const std::string& path) {

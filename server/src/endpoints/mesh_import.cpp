@@ -8,6 +8,7 @@
 #include <halfway/protocol/parse.hpp>
 #include <halfway/server/http/http_problem.hpp>
 #include <halfway/server/meshes/model_import_process.hpp>
+#include <halfway/server/ops/clock.hpp>
 #include <halfway/server/ops/logger.hpp>
 
 #include <chrono>
@@ -40,9 +41,7 @@ response import_and_store(app_state& state, const exchange& request, const std::
                            : outcome.result == kind::refused ? counted::refused
                            : outcome.result == kind::bounded ? counted::stopped
                                                              : counted::not_started;
-    state.metrics.observe_model_import(result, std::chrono::duration<double, std::milli>(
-                                                   std::chrono::steady_clock::now() - started)
-                                                   .count());
+    state.metrics.observe_model_import(result, milliseconds_since(started));
     switch (outcome.result) {
     case kind::not_started:
         log_event(log_level::error, "importer_not_started", "halfwayd: " + outcome.message);

@@ -1,5 +1,6 @@
 #include <halfway/server/http/http_session.hpp>
 #include <halfway/server/http/responses.hpp>
+#include <halfway/server/ops/clock.hpp>
 #include <halfway/server/ops/logger.hpp>
 
 #include <boost/beast/core/string.hpp>
@@ -125,7 +126,7 @@ void transport_budget::body_reservation::release() {
 }
 
 double exchange::elapsed_ms() const {
-    return std::chrono::duration<double, std::milli>(clock::now() - started_).count();
+    return milliseconds_since(started_);
 }
 
 template <typename Protocol>
@@ -476,9 +477,7 @@ void http_session<Protocol>::log(std::uint64_t serial, std::string_view text) {
     if (serial != serial_) {
         return;
     }
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
-            .count();
+    const double ms = milliseconds_since(started_);
     log_event(log_level::warning, "request_note",
               method_ + " " + path_ + " - " + format_log_ms(ms) + " ms id=" + request_id_ + " " +
                   std::string(text),
@@ -507,9 +506,7 @@ void http_session<Protocol>::send(response answer, bool close) {
         response_.content_length(length);
     }
 
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
-            .count();
+    const double ms = milliseconds_since(started_);
     // One line per request. The body's bytes, 0 for HEAD (its Content-Length says what GET
     // would send).
     const auto status = response_.result_int();

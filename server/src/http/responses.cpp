@@ -10,11 +10,6 @@ std::string format_ms(double ms) {
     return text;
 }
 
-double milliseconds_since(std::chrono::steady_clock::time_point since) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since)
-        .count();
-}
-
 std::string server_timing(std::initializer_list<std::pair<std::string_view, double>> metrics) {
     std::string value;
     for (const auto& [name, ms] : metrics) {

@@ -1,4 +1,5 @@
 #include <halfway/server/jobs/redis_client.hpp>
+#include <halfway/server/ops/clock.hpp>
 
 #include <charconv>
 #include <hiredis/hiredis.h>
@@ -210,10 +211,7 @@ redis_connection redis_connection::open(const redis_endpoint& where,
         const std::string why = connection.context_->errstr;
         connection.context_.reset();
         if (connection.observe_) {
-            connection.observe_(std::chrono::duration<double, std::milli>(
-                                    std::chrono::steady_clock::now() - started)
-                                    .count(),
-                                false);
+            connection.observe_(milliseconds_since(started), false);
         }
         throw redis_error("connecting to " + where.display() + ": " + why);
     }
@@ -289,10 +287,7 @@ redis_connection::pipeline(const std::vector<std::vector<std::string_view>>& com
     const auto started = std::chrono::steady_clock::now();
     const auto report = [&](bool ok) {
         if (observe_) {
-            observe_(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                               started)
-                         .count(),
-                     ok);
+            observe_(milliseconds_since(started), ok);
         }
     };
     std::vector<redis_reply> replies;

@@ -1,4 +1,5 @@
 #include <halfway/server/http/responses.hpp>
+#include <halfway/server/ops/clock.hpp>
 
 #include <gtest/gtest.h>
 

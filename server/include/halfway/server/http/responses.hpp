@@ -29,8 +29,6 @@ inline constexpr std::string_view deadline_header = "Halfway-Deadline-Ms";
 
 // Milliseconds as Server-Timing and the access log write them: three decimals.
 std::string format_ms(double ms);
-// Milliseconds from `since` to now.
-double milliseconds_since(std::chrono::steady_clock::time_point since);
 
 // A Server-Timing value from (metric, milliseconds) pairs: "queue;dur=0.012, render;dur=5.1".
 std::string server_timing(std::initializer_list<std::pair<std::string_view, double>> metrics);
