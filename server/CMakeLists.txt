@@ -35,6 +35,7 @@ add_library(halfway_server
     src/http/responses.cpp
     src/http/route_table.cpp
     src/http/static_files.cpp
+    src/jobs/fault_injection.cpp
     src/jobs/job_queue.cpp
     src/jobs/job_store.cpp
     src/jobs/local_job_service.cpp

@@ -1,6 +1,7 @@
 #include <halfway/renderer/prediction/auto_tessellation.hpp>
 #include <halfway/server/jobs/worker_pool.hpp>
 #include <halfway/server/ops/canary.hpp>
+#include <halfway/server/ops/clock.hpp>
 #include <halfway/server/ops/exit_status.hpp>
 #include <halfway/server/ops/logger.hpp>
 
@@ -23,10 +24,6 @@ namespace halfway::server {
 namespace {
 
 using clock = std::chrono::steady_clock;
-
-double milliseconds_since(clock::time_point start) {
-    return std::chrono::duration<double, std::milli>(clock::now() - start).count();
-}
 
 job_outcome deadline_outcome(const render_job& job, double queue_ms, std::string_view what) {
     job_outcome outcome;
@@ -79,11 +76,6 @@ void lower_this_threads_priority(unsigned index, int increment) {
     }
 }
 
-// Whether this worker's `jobs_run`th job is one that a testing aid picks.
-bool every(std::uint32_t n, std::uint64_t jobs_run) {
-    return n != 0 && jobs_run % n == 0;
-}
-
 } // namespace
 
 // What one worker thread shares with the pool and the watchdog. The thread holds it by
@@ -114,7 +106,7 @@ struct worker_pool::worker_slot {
 worker_pool::worker_pool(job_queue& queue, unsigned count, worker_options options,
                          metrics_registry& metrics)
     : queue_(queue), count_(count), options_(std::move(options)), metrics_(metrics),
-      canary_failures_to_inject_(options_.inject_canary_failures) {}
+      faults_(options_.faults) {}
 
 worker_pool::~worker_pool() {
     join();
@@ -182,7 +174,8 @@ std::vector<std::string> worker_pool::start_errors() const {
     return start_errors_;
 }
 
-std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
+std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer,
+                                    fault_injector::worker_faults& faults) {
     std::string why;
     try {
         auto rendered = scene_renderer.render(canary_scene());
@@ -197,27 +190,19 @@ std::string worker_pool::run_canary(renderer::scene_renderer& scene_renderer) {
         const std::lock_guard lock(mutex_);
         after_start = started_ == count_;
     }
-    if (why.empty() && after_start) {
-        auto remaining = canary_failures_to_inject_.load();
-        while (remaining > 0 &&
-               !canary_failures_to_inject_.compare_exchange_weak(remaining, remaining - 1)) {
-        }
-        if (remaining > 0) {
-            why = "failed on purpose (--inject-canary-failures)";
-        }
+    if (why.empty() && after_start && faults.should(fault_point::canary)) {
+        why = "failed on purpose (--inject-canary-failures)";
     }
     metrics_.count_canary(why.empty());
     return why;
 }
 
-void worker_pool::deliver(render_job& job, job_outcome outcome, bool inject_fault) {
+void worker_pool::deliver(render_job& job, job_outcome outcome, bool fail_completion) {
     const double queue_ms = outcome.queue_ms;
     metrics_.count_finished(outcome.counted());
-    if (options_.inject_complete_delay.count() > 0) {
-        std::this_thread::sleep_for(options_.inject_complete_delay);
-    }
+    faults_.delay_completion();
     try {
-        if (inject_fault) {
+        if (fail_completion) {
             throw std::runtime_error("the completion failed on purpose "
                                      "(--inject-complete-fault-every)");
         }
@@ -309,6 +294,7 @@ void worker_pool::watch() {
 // nothing outside this frame and `slot`: the pool may be gone.
 void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool initial) {
     std::optional<renderer::scene_renderer> scene_renderer;
+    auto faults = faults_.for_worker();
     // Destroys the renderer this thread has (and its context) and makes a new one, proven by
     // the canary; returns why not, and leaves no renderer then.
     const auto make_renderer = [&]() -> std::string {
@@ -327,7 +313,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                 backend_ = scene_renderer->info();
             }
         }
-        if (auto why = run_canary(*scene_renderer); !why.empty()) {
+        if (auto why = run_canary(*scene_renderer, faults); !why.empty()) {
             scene_renderer.reset();
             return "canary: " + why;
         }
@@ -360,12 +346,11 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
 
     lower_this_threads_priority(index, options_.nice_increment);
     auto next_canary = clock::now() + options_.canary_interval;
-    std::uint64_t jobs_run = 0;
     while (true) {
         if (clock::now() >= next_canary) {
             // Also while jobs wait: a worker that is never idle must still prove itself. The
             // canary costs about a millisecond on llvmpipe.
-            if (!scene_renderer || !run_canary(*scene_renderer).empty()) {
+            if (!scene_renderer || !run_canary(*scene_renderer, faults).empty()) {
                 (void)replace_renderer();
             }
             next_canary = clock::now() + options_.canary_interval;
@@ -395,7 +380,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                 continue; // ended while it waited: whoever ended it has answered
             }
             metrics_.observe_queue_wait(queue_ms);
-            ++jobs_run;
+            faults.count_job();
             ++busy_;
             busy = true;
             {
@@ -412,11 +397,9 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
             std::optional<renderer::image> picture;
             bool stopped = false;
             bool render_fault = false;
-            if (every(options_.inject_hang_every, jobs_run)) {
+            if (faults.should(fault_point::hang)) {
                 // A render that never comes back and hears nothing: only the watchdog ends it.
-                while (true) {
-                    std::this_thread::sleep_for(std::chrono::seconds(1));
-                }
+                fault_injector::hang_for_ever();
             }
             try {
                 if (!scene_renderer || !scene_renderer->usable()) {
@@ -469,7 +452,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                     if (!predicted && !rendered.stopped) {
                         predict_while_drawing(); // the render failed before its draws
                     }
-                    if (every(options_.inject_alloc_fault_every, jobs_run)) {
+                    if (faults.should(fault_point::alloc)) {
                         throw std::bad_alloc();
                     }
                     outcome.render_ms = rendered.timings.render_ms + rendered.timings.readback_ms;
@@ -512,7 +495,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
             }
 
             try {
-                if (every(options_.inject_context_loss_every, jobs_run)) {
+                if (faults.should(fault_point::context_loss)) {
                     picture.reset();
                     outcome.error = protocol::error_code::render_failed;
                     outcome.detail = "the OpenGL context was lost (--inject-context-loss-every)";
@@ -530,7 +513,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                     // CPU only: the pixels are in host memory, the context is not involved.
                     try {
                         const auto encode_start = clock::now();
-                        if (every(options_.inject_encode_fault_every, jobs_run)) {
+                        if (faults.should(fault_point::encode)) {
                             throw std::runtime_error("the encoder failed on purpose "
                                                      "(--inject-encode-fault-every)");
                         }
@@ -578,8 +561,7 @@ void worker_pool::run(unsigned index, std::shared_ptr<worker_slot> slot, bool in
                                           : late         ? job_phase::deadline_exceeded
                                                          : job_phase::failed;
             if (job->ticket->try_finish(final_phase)) {
-                deliver(*job, std::move(outcome),
-                        every(options_.inject_complete_fault_every, jobs_run));
+                deliver(*job, std::move(outcome), faults.should(fault_point::complete));
             }
             // else: cancelled or timed out meanwhile; the result is discarded.
         } catch (...) {

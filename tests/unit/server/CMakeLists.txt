@@ -1,12 +1,13 @@
 # The daemon's parts that need neither a socket nor a GL context: job tickets, the queue, the
-# job store's retention, Accept negotiation, the canary's pixel check,
-# single flight, the result cache, the route table, CORS and the shared responses, the request
-# screening before a body is read, static file paths and the transport's shared budget.
+# workers' fault injection, the job store's retention, Accept negotiation, the canary's pixel
+# check, single flight, the result cache, the route table, CORS and the shared responses, the
+# request screening before a body is read, static file paths and the transport's shared budget.
 halfway_add_gtest(server_test TIER unit
     SOURCES
         canary_check_test.cpp
         cors_test.cpp
         error_pages_test.cpp
+        fault_injection_test.cpp
         http_negotiation_test.cpp
         job_queue_test.cpp
         job_store_test.cpp

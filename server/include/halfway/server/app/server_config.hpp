@@ -65,7 +65,7 @@ struct server_config {
     std::uint64_t mesh_store_bytes = 256ull << 20;
 
     // Testing aids for the worker replacement, readiness, watchdog and fault paths
-    // (worker_options); 0 = off.
+    // (worker_options::faults, a fault_plan); 0 = off.
     std::uint32_t inject_context_loss_every = 0;
     std::uint32_t inject_canary_failures = 0;
     std::uint32_t inject_hang_every = 0;

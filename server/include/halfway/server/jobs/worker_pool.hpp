@@ -2,6 +2,7 @@
 
 #include <halfway/renderer/gl/gl_context.hpp>
 #include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/server/jobs/fault_injection.hpp>
 #include <halfway/server/jobs/job_queue.hpp>
 #include <halfway/server/ops/metrics.hpp>
 
@@ -44,22 +45,8 @@ struct worker_options {
     // workers' own CPU work (the prediction, the encode) then fills that pool's idle time
     // rather than taking its cores (docs/performance.md: 1.5-3% more S1 throughput).
     int nice_increment = 10;
-    // Testing aids (docs/daemon.md), 0 = off. After every Nth job of a worker its renderer is
-    // treated as lost: that job answers 500 render_failed and the renderer is replaced.
-    std::uint32_t inject_context_loss_every = 0;
-    // The first N canaries after start-up are judged failed whatever they draw.
-    std::uint32_t inject_canary_failures = 0;
-    // Every Nth job of a worker hangs: it sleeps for ever, deaf to its deadline and its
-    // client, until the watchdog gives up on it.
-    std::uint32_t inject_hang_every = 0;
-    // Every Nth job of a worker throws: std::bad_alloc from the render, an exception from the
-    // encoder, or one from the job's completion callback before it runs.
-    std::uint32_t inject_alloc_fault_every = 0;
-    std::uint32_t inject_encode_fault_every = 0;
-    std::uint32_t inject_complete_fault_every = 0;
-    // A worker waits this long between deciding a job's end and handing its outcome over, so
-    // that the request's deadline falls in between (0: no wait).
-    std::chrono::milliseconds inject_complete_delay{0};
+    // Testing aids (docs/daemon.md, fault_injection.hpp): the faults to inject, none by default.
+    fault_plan faults;
 };
 
 // N render threads over one job_queue. Each thread creates its OWN gl_context and
@@ -125,21 +112,24 @@ private:
 
     // The body of one worker thread; `initial`: one of those start() waits for.
     void run(unsigned index, std::shared_ptr<worker_slot> slot, bool initial);
-    // The canary's verdict for this renderer ("" = pass), counted in the metrics.
-    std::string run_canary(renderer::scene_renderer& renderer);
+    // The canary's verdict for this renderer ("" = pass), counted in the metrics; `faults` may
+    // fail a canary that passed, after start-up.
+    std::string run_canary(renderer::scene_renderer& renderer,
+                           fault_injector::worker_faults& faults);
     // The watchdog thread's body, and what it does to one worker found hung.
     void watch();
     void give_up_on(unsigned index, const std::shared_ptr<worker_slot>& slot, double ran_ms);
     // Ends a job that this worker decided: counts it and hands it to its completion. A
-    // completion that throws is called once more with render_failed.
-    void deliver(render_job& job, job_outcome outcome, bool inject_fault);
+    // completion that throws is called once more with render_failed; `fail_completion`: the
+    // first call throws on purpose (fault_point::complete).
+    void deliver(render_job& job, job_outcome outcome, bool fail_completion);
 
     job_queue& queue_;
     const unsigned count_;
     const worker_options options_;
     metrics_registry& metrics_;
     std::atomic<unsigned> busy_{0};
-    std::atomic<std::uint32_t> canary_failures_to_inject_;
+    fault_injector faults_;
 
     mutable std::mutex mutex_; // guards everything below
     // One slot and thread per worker; the watchdog puts a new pair in place of a hung one.
