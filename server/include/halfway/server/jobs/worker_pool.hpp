@@ -109,9 +109,15 @@ public:
 
 private:
     struct worker_slot;
+    class worker_thread;
 
     // The body of one worker thread; `initial`: one of those start() waits for.
     void run(unsigned index, std::shared_ptr<worker_slot> slot, bool initial);
+    // A worker thread's first try at a renderer is over (`error` empty: it has one): counted
+    // for start() when `initial`, else logged when it failed.
+    void report_first_renderer(unsigned index, bool initial, const std::string& error);
+    // A worker thread ends (not one the watchdog abandoned): join() waits for the last.
+    void end_thread();
     // The canary's verdict for this renderer ("" = pass), counted in the metrics; `faults` may
     // fail a canary that passed, after start-up.
     std::string run_canary(renderer::scene_renderer& renderer,
