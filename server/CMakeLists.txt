@@ -17,6 +17,7 @@ halfway_target_defaults(halfway_http_client)
 add_library(halfway_server
     src/app/app_state.cpp
     src/app/server_config.cpp
+    src/app/settings.cpp
     src/daemon/probe.cpp
     src/daemon/server.cpp
     src/endpoints/halfway_routes.cpp

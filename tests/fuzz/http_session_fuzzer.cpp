@@ -39,13 +39,13 @@ struct daemon_parts {
         server::server_config config;
         config.workers = 1; // made, never started: no GL context
         config.limits.deadline_ms = 50;
-        config.header_timeout = config.idle_timeout = config.body_timeout = config.write_timeout =
-            std::chrono::milliseconds(200);
+        config.transport.header_timeout = config.transport.idle_timeout =
+            config.transport.body_timeout = config.transport.write_timeout =
+                std::chrono::milliseconds(200);
         config.limits.max_body_bytes = 64 * 1024;
         config.parse_threads = 1;
         state = std::make_shared<server::app_state>(config);
-        settings = std::make_shared<const server::transport_settings>(
-            server::transport_settings_of(config));
+        settings = std::make_shared<const server::transport_settings>(state->config.transport);
         handler = server::make_request_handler(state);
         budget = std::make_shared<server::transport_budget>(
             settings->max_connections, settings->max_inflight_body_bytes, handler);

@@ -1,6 +1,7 @@
 #include <halfway/server/app/app_state.hpp>
 #include <halfway/server/jobs/local_job_service.hpp>
 #include <halfway/server/jobs/redis_job_service.hpp>
+#include <halfway/server/ops/build_info.hpp>
 
 #include <algorithm>
 #include <cstdio>
@@ -11,23 +12,12 @@ namespace halfway::server {
 
 namespace {
 
-worker_options worker_options_of(const server_config& config) {
-    worker_options options;
-    options.context.device = config.egl_device;
-    options.canary_interval = config.canary_interval;
-    options.inject_context_loss_every = config.inject_context_loss_every;
-    options.inject_canary_failures = config.inject_canary_failures;
-    options.inject_hang_every = config.inject_hang_every;
-    options.inject_alloc_fault_every = config.inject_alloc_fault_every;
-    options.inject_encode_fault_every = config.inject_encode_fault_every;
-    options.inject_complete_fault_every = config.inject_complete_fault_every;
-    options.inject_complete_delay = std::chrono::milliseconds(config.inject_complete_delay_ms);
-    options.render_timeout = config.render_timeout;
-    options.abort_on_hang = config.abort_on_hang;
-    options.nice_increment = static_cast<int>(config.worker_nice);
-    options.draw_batch_triangles = config.draw_batch_triangles;
-    options.geometry_cache_bytes = config.geometry_cache_bytes;
-    return options;
+// What no setting sets: the transport's body limit is the protocol's max_body_bytes, and its
+// Server header names this build.
+server_config completed(server_config config) {
+    config.transport.max_body_bytes = config.limits.max_body_bytes;
+    config.transport.server_header = "halfwayd/" + std::string(daemon_version());
+    return config;
 }
 
 std::string instance_name(const server_config& config) {
@@ -44,13 +34,13 @@ std::string instance_name(const server_config& config) {
 } // namespace
 
 app_state::app_state(server_config configuration)
-    : config(std::move(configuration)), instance(instance_name(config)),
+    : config(completed(std::move(configuration))), instance(instance_name(config)),
       results(config.result_cache_bytes), meshes(config.mesh_cache_bytes),
       uploaded_meshes(config.mesh_store_bytes, config.limits),
       queue(job_queue::bounds{.jobs = config.limits.queue_capacity,
                               .cost_ms = config.max_queued_cost_ms,
                               .bytes = config.max_queued_bytes}),
-      workers(queue, config.workers, worker_options_of(config), metrics),
+      workers(queue, config.workers, config.worker, metrics),
       importers(std::max(1u, config.import_concurrency)),
       parsers(std::max(1u, config.parse_threads)) {
     std::random_device entropy;

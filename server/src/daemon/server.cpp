@@ -82,7 +82,7 @@ int run_server(const server_config& config, std::ostream& announce) {
     net::io_context context{1};
     auto accepting = std::make_shared<listener>(
         context, tcp::endpoint{net::ip::make_address(config.bind), config.port},
-        std::make_shared<const transport_settings>(transport_settings_of(config)),
+        std::make_shared<const transport_settings>(state->config.transport),
         make_request_handler(state));
     accepting->run();
 

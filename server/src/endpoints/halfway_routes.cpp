@@ -3,7 +3,6 @@
 #include <halfway/server/endpoints/halfway_routes.hpp>
 #include <halfway/server/http/cors.hpp>
 #include <halfway/server/http/http_negotiation.hpp>
-#include <halfway/server/ops/build_info.hpp>
 
 #include <algorithm>
 
@@ -176,18 +175,6 @@ nlohmann::json describe_routes(const server_config& config) {
 
 std::shared_ptr<const request_handler> make_request_handler(std::shared_ptr<app_state> state) {
     return std::make_shared<const halfway_handler>(std::move(state));
-}
-
-transport_settings transport_settings_of(const server_config& config) {
-    return {.max_header_bytes = config.max_header_bytes,
-            .max_body_bytes = config.limits.max_body_bytes,
-            .max_connections = config.max_connections,
-            .max_inflight_body_bytes = config.max_inflight_body_bytes,
-            .header_timeout = config.header_timeout,
-            .idle_timeout = config.idle_timeout,
-            .body_timeout = config.body_timeout,
-            .write_timeout = config.write_timeout,
-            .server_header = "halfwayd/" + std::string(daemon_version())};
 }
 
 } // namespace halfway::server

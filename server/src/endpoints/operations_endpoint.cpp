@@ -2,6 +2,7 @@
 #include "ops/embedded.hpp"
 
 #include <halfway/protocol/parse.hpp>
+#include <halfway/server/app/settings.hpp>
 #include <halfway/server/http/http_problem.hpp>
 #include <halfway/server/http/responses.hpp>
 #include <halfway/server/ops/build_info.hpp>
@@ -48,26 +49,24 @@ void readyz(const state_ptr& state, const exchange_ptr& request) {
 
 void info(const state_ptr& state, const exchange_ptr& request) {
     const auto backend = state->workers.backend();
-    request->respond(json_response(http::status::ok,
-                                   {{"version", daemon_version()},
-                                    {"renderer_version", renderer_version()},
-                                    {"gl_vendor", backend.gl_vendor},
-                                    {"gl_renderer", backend.gl_renderer},
-                                    {"gl_version", backend.gl_version},
-                                    {"egl_platform", backend.platform},
-                                    {"device", backend.device},
-                                    {"workers", state->workers.size()},
-                                    {"instance", state->instance},
-                                    {"job_store", state->jobs->describe()},
-                                    {"queue_capacity", state->queue.capacity()},
-                                    {"max_queued_cost_ms", state->config.max_queued_cost_ms},
-                                    {"max_queued_bytes", state->config.max_queued_bytes},
-                                    {"max_render_cost_ms", state->config.max_render_cost_ms},
-                                    {"render_cost_model", renderer::to_json(state->cost_model)},
-                                    {"limits", protocol::to_json(state->config.limits)},
-                                    {"media_types", media_types_json()},
-                                    {"deadline_header", deadline_header}},
-                                   request->version()));
+    nlohmann::json report{{"version", daemon_version()},
+                          {"renderer_version", renderer_version()},
+                          {"gl_vendor", backend.gl_vendor},
+                          {"gl_renderer", backend.gl_renderer},
+                          {"gl_version", backend.gl_version},
+                          {"egl_platform", backend.platform},
+                          {"device", backend.device},
+                          {"workers", state->workers.size()},
+                          {"instance", state->instance},
+                          {"job_store", state->jobs->describe()},
+                          {"queue_capacity", state->queue.capacity()},
+                          {"render_cost_model", renderer::to_json(state->cost_model)},
+                          {"limits", protocol::to_json(state->config.limits)},
+                          {"media_types", media_types_json()},
+                          {"deadline_header", deadline_header}};
+    // The admission bounds, as the settings table reports them (max_render_cost_ms, ...).
+    report.update(info_settings(state->config));
+    request->respond(json_response(http::status::ok, report, request->version()));
 }
 
 void metrics(const state_ptr& state, const exchange_ptr& request) {

@@ -25,6 +25,16 @@ std::optional<log_format> parse_log_format(std::string_view name) {
     return std::nullopt;
 }
 
+std::string_view to_string(log_format format) {
+    switch (format) {
+    case log_format::text:
+        return "text";
+    case log_format::json:
+        return "json";
+    }
+    return "text";
+}
+
 std::string_view to_string(log_level level) {
     switch (level) {
     case log_level::info:

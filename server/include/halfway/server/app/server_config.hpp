@@ -1,7 +1,8 @@
 #pragma once
 
 #include <halfway/protocol/limits.hpp>
-#include <halfway/renderer/gl/scene_renderer.hpp>
+#include <halfway/server/http/http_session.hpp>
+#include <halfway/server/jobs/worker_pool.hpp>
 #include <halfway/server/ops/logger.hpp>
 
 #include <chrono>
@@ -12,20 +13,23 @@
 
 namespace halfway::server {
 
-// Everything halfwayd is configured with at start (flags and environment, docs/daemon.md).
+// Everything halfwayd is configured with at start: each setting is one row of the table in
+// settings.hpp (flags, environment, --help; docs/daemon.md).
 struct server_config {
     std::string bind = "127.0.0.1";
     std::uint16_t port = 8080; // 0: an ephemeral port, printed on the first stdout line
     unsigned workers = 1;      // render threads, each with its own GL context
-    std::string egl_device = "auto";
-    protocol::limits limits; // queue_capacity and max_body_bytes among them
+    protocol::limits limits;   // queue_capacity and max_body_bytes among them
 
-    std::uint32_t max_header_bytes = 16 * 1024; // 431 past it
-    std::size_t max_connections = 1024;         // served at once; one more: 503 and closed
-    // Request body bytes being received or held by requests not yet answered (503 past it):
-    // eight bodies of the default max_body_bytes, so memory stays bounded whatever the number
-    // of connections, while scenes of a few KB never meet it.
-    std::uint64_t max_inflight_body_bytes = 256ull << 20;
+    // The transport's limits and timeouts (http_session.hpp). Its max_inflight_body_bytes, eight
+    // bodies of the default max_body_bytes, keeps memory bounded whatever the number of
+    // connections, while scenes of a few KB never meet it. Its max_body_bytes and
+    // server_header are no settings: app_state fills them in from limits and the build.
+    transport_settings transport;
+    // The render workers' device (context.device, --egl-device), canary, watchdog, priority,
+    // caches and injected faults (worker_pool.hpp).
+    worker_options worker;
+
     // Admission (docs/daemon.md): a scene predicted to cost more than this many milliseconds of
     // one worker (renderer/render_cost.hpp) is refused with 422 too_costly.
     double max_render_cost_ms = 2000;
@@ -45,34 +49,12 @@ struct server_config {
     std::chrono::milliseconds import_timeout{30'000};
     std::uint64_t import_memory_mib = 2048;
     std::uint64_t import_max_output_bytes = 256ull << 20;
-    std::chrono::milliseconds header_timeout{10'000};  // first request: until its headers are in
-    std::chrono::milliseconds idle_timeout{30'000};    // keep-alive: until the next headers are in
-    std::chrono::milliseconds body_timeout{30'000};    // reading the body once headers are in
-    std::chrono::milliseconds write_timeout{30'000};   // writing one response
-    std::chrono::milliseconds drain_timeout{30'000};   // SIGTERM: queued and running jobs
-    std::chrono::milliseconds canary_interval{30'000}; // each worker's canary render (/readyz)
-    std::chrono::milliseconds render_timeout{60'000};  // a render past it is hung (watchdog)
-    bool abort_on_hang = false; // a hung render ends the process (exit_render_hung)
-    unsigned worker_nice = 10;  // render workers' nice increment over the process (0..19)
-    // Objects of more triangles are drawn in batches of this many, so that a render whose job
-    // ended stops within about two of them; 0: never in batches.
-    std::uint32_t draw_batch_triangles = renderer::render_options::default_draw_batch_triangles;
-    std::uint64_t result_cache_bytes = 64ull << 20;    // /v1/render results by ETag; 0: none
-    std::uint64_t mesh_cache_bytes = 256ull << 20;     // parsed explicit meshes by text; 0: none
-    std::uint64_t geometry_cache_bytes = 128ull << 20; // uploaded geometry, per worker; 0: none
+    std::chrono::milliseconds drain_timeout{30'000}; // SIGTERM: queued and running jobs
+    std::uint64_t result_cache_bytes = 64ull << 20;  // /v1/render results by ETag; 0: none
+    std::uint64_t mesh_cache_bytes = 256ull << 20;   // parsed explicit meshes by text; 0: none
     // Meshes uploaded by POST /v1/meshes (docs/limits.md says why 256 MiB); 0: none are kept,
     // every upload is 413 too_large.
     std::uint64_t mesh_store_bytes = 256ull << 20;
-
-    // Testing aids for the worker replacement, readiness, watchdog and fault paths
-    // (worker_options); 0 = off.
-    std::uint32_t inject_context_loss_every = 0;
-    std::uint32_t inject_canary_failures = 0;
-    std::uint32_t inject_hang_every = 0;
-    std::uint32_t inject_alloc_fault_every = 0;
-    std::uint32_t inject_encode_fault_every = 0;
-    std::uint32_t inject_complete_fault_every = 0;
-    std::uint32_t inject_complete_delay_ms = 0;
 
     // --cors-origin (repeatable): the origins whose pages may call the API from a browser,
     // "scheme://host[:port]" or "*" for any; empty: no CORS headers, and OPTIONS is 405.

@@ -2,7 +2,6 @@
 
 #include <halfway/server/app/app_state.hpp>
 #include <halfway/server/http/exchange.hpp>
-#include <halfway/server/http/http_session.hpp>
 #include <halfway/server/http/route_table.hpp>
 
 #include <nlohmann/json.hpp>
@@ -22,8 +21,5 @@ nlohmann::json describe_routes(const server_config& config);
 // What every connection hands its requests to: the route table, with request ids, the drain
 // state and the request metrics (every 404 counted as route "other", whatever the path).
 std::shared_ptr<const request_handler> make_request_handler(std::shared_ptr<app_state> state);
-
-// The transport's limits and timeouts from the daemon's configuration.
-transport_settings transport_settings_of(const server_config& config);
 
 } // namespace halfway::server

@@ -21,6 +21,7 @@ enum class log_level { info, warning, error };
 
 // "text" or "json"; nullopt for anything else.
 std::optional<log_format> parse_log_format(std::string_view name);
+std::string_view to_string(log_format format);
 std::string_view to_string(log_level level);
 
 // One named value of a JSON line ("status": 200). A text line shows only the message, which
