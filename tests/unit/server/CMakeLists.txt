@@ -1,7 +1,8 @@
 # The daemon's parts that need neither a socket nor a GL context: job tickets, the queue, the
 # job store's retention, Accept negotiation, the canary's pixel check,
 # single flight, the result cache, the route table, CORS and the shared responses, the request
-# screening before a body is read, static file paths and the transport's shared budget.
+# screening before a body is read, static file paths, the transport's shared budget and the
+# settings table (against docs/daemon.md's table of flags).
 halfway_add_gtest(server_test TIER unit
     SOURCES
         canary_check_test.cpp
@@ -19,6 +20,7 @@ halfway_add_gtest(server_test TIER unit
         responses_test.cpp
         result_cache_test.cpp
         route_table_test.cpp
+        settings_test.cpp
         static_files_test.cpp
         transport_budget_test.cpp
     LIBS halfway::server)
