@@ -85,8 +85,8 @@ std::string executable_file(std::string_view text) {
                : quoted(text) + " is not an executable file";
 }
 
-static_assert(std::is_same_v<std::size_t, std::uint64_t>,
-              "--max-connections is a whole_number of the std::uint64_t kind");
+// A std::size_t member (--max-connections) takes whole_number's std::uint64_t place.
+static_assert(std::is_same_v<std::size_t, std::uint64_t>);
 
 // Every setting of the daemon's own, in the order of --help.
 constexpr std::array own_rows{
@@ -463,8 +463,12 @@ std::string shown(const kind::log_format_name& row, const server_config& values)
     return std::string(to_string(row.place.from(values)));
 }
 
-std::string shown(const kind::repeated_text&, const server_config&) {
-    return "none";
+std::string shown(const kind::repeated_text& row, const server_config& values) {
+    std::string joined;
+    for (const auto& value : row.place.from(values)) {
+        joined += (joined.empty() ? "" : ", ") + value;
+    }
+    return joined.empty() ? "none" : joined;
 }
 
 std::string shown(const kind::limit& row, const server_config& values) {

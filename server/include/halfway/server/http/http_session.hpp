@@ -15,7 +15,8 @@
 
 namespace halfway::server {
 
-// What the transport is configured with (from server_config, transport_settings_of).
+// What the transport is configured with: the daemon's server_config holds one, its rows in the
+// settings table (app/settings.hpp).
 struct transport_settings {
     std::uint32_t max_header_bytes = 16 * 1024; // 431 past it, trailers of a chunked body included
     std::uint64_t max_body_bytes = 0;           // 413 past it
