@@ -40,9 +40,9 @@ void print_usage(std::ostream& out) {
     server::print_settings(out);
 }
 
-// Applies each --FLAG=VALUE or --FLAG VALUE of `args` to `config`, in order (the last of one
-// flag wins). Returns the exit status when halfwayd ends here (--help, --routes, a usage
-// error), nullopt to go on.
+// Applies each --FLAG=VALUE or --FLAG VALUE of `args` to `config`, in order (of one flag given
+// twice the last wins; a repeatable one adds). Returns the exit status when halfwayd ends here
+// (--help, --routes, a usage error), nullopt to go on.
 std::optional<int> apply_flags(const std::vector<std::string>& args,
                                server::server_config& config) {
     for (std::size_t i = 0; i < args.size(); ++i) {
