@@ -8,14 +8,18 @@ job_store::job_store(budget limits, metrics_registry& metrics)
     : limits_(limits), metrics_(metrics),
       ended_(limits.bytes, protocol::oversized_entry::keep_alone) {}
 
-std::string job_store::new_id() {
+std::string random_job_id(std::random_device& entropy) {
     std::string id;
     for (int i = 0; i < 4; ++i) {
         char part[9];
-        std::snprintf(part, sizeof part, "%08x", static_cast<unsigned>(entropy_()));
+        std::snprintf(part, sizeof part, "%08x", static_cast<unsigned>(entropy()));
         id += part;
     }
     return id;
+}
+
+std::string job_store::new_id() {
+    return random_job_id(entropy_);
 }
 
 std::string job_store::add(std::shared_ptr<job_ticket> ticket, renderer::image_format format,

@@ -270,13 +270,7 @@ redis_reply redis_job_service::run(redis_connection& connection, script which,
 
 std::string redis_job_service::new_id() {
     const std::lock_guard lock(id_mutex_);
-    std::string id;
-    for (int i = 0; i < 4; ++i) {
-        char part[9];
-        std::snprintf(part, sizeof part, "%08x", static_cast<unsigned>(entropy_()));
-        id += part;
-    }
-    return id;
+    return random_job_id(entropy_);
 }
 
 void redis_job_service::submit(job_submission job, net::any_io_executor executor,

@@ -1,11 +1,11 @@
 #pragma once
 
-// Meshes uploaded once and named by reference (issue 15, "Meshes uploaded once, used by
-// reference"): each explicit mesh is kept under its content id, "sha256:" followed by
-// mesh_digest() of its canonical contents (canonical.hpp), so uploading the same mesh again,
-// whatever the spelling of its numbers, gives the same id. Bounded by bytes (each entry is
-// charged its arrays and entry_overhead_bytes, as mesh_cache charges its entries, less the
-// text); the least recently used go first; a mesh larger than the whole budget is not kept.
+// Meshes uploaded once and named by reference (POST /v1/meshes, docs/daemon.md): each explicit mesh
+// is kept under its content id, "sha256:" followed by mesh_digest() of its canonical contents
+// (canonical.hpp), so uploading the same mesh again, whatever the spelling of its numbers, gives
+// the same id. Bounded by bytes (each entry is charged its arrays and entry_overhead_bytes, as
+// mesh_cache charges its entries, less the text); the least recently used go first; a mesh larger
+// than the whole budget is not kept.
 //
 // Threading: every member is safe from any thread; one mutex guards the entries.
 

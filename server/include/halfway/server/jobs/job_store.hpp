@@ -18,6 +18,10 @@
 
 namespace halfway::server {
 
+// A new job id: 128 random bits as 32 lowercase hex digits, the only form a job id takes in
+// either job service (redis_jobs::is_job_id).
+std::string random_job_id(std::random_device& entropy);
+
 // The jobs of POST /v1/jobs and their results, within a time and a byte budget
 // (limits.result_retention_s and result_retention_bytes, docs/daemon.md):
 // - a job that has ended is kept for result_retention_s after it ended, however often it is

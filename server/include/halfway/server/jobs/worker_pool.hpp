@@ -43,7 +43,7 @@ struct worker_options {
     // that the threads Mesa made for it keep the process's. llvmpipe rasterises every
     // context's frames on one pool of threads per process, the bottleneck of every frame; the
     // workers' own CPU work (the prediction, the encode) then fills that pool's idle time
-    // rather than taking its cores (docs/performance.md: 1.5-3% more S1 throughput).
+    // rather than taking its cores (docs/performance.md has the measured gain).
     int nice_increment = 10;
     // Testing aids (docs/daemon.md, fault_injection.hpp): the faults to inject, none by default.
     fault_plan faults;
