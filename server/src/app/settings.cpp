@@ -24,8 +24,10 @@ namespace {
 namespace kind = setting_kind;
 
 // The member that `members` lead to from `config`: ((config.*first).*second)...
+// The return type is spelled out rather than deduced, so that the address of an instance can
+// be taken where its type is not yet known to the compiler (clang needs it so).
 template <typename Config, auto... members>
-auto& member_path(Config& config) {
+auto member_path(Config& config) -> decltype((config.*....*members)) {
     return (config.*....*members);
 }
 
