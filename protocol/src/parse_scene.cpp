@@ -359,6 +359,13 @@ private:
     std::optional<mesh> read_mesh(const json& value);
     std::optional<mesh> read_primitive(std::string_view kind, const json& value);
     std::optional<mesh> read_explicit_mesh(const json& value);
+    // The parts of an explicit mesh, each under its own key's pointer; false where the mesh
+    // cannot be read on (the fault reported).
+    bool read_mesh_positions(const json& positions, explicit_mesh& result);
+    bool read_mesh_faces(const json& faces, explicit_mesh& result);
+    bool read_mesh_triangles(const json& triangles, explicit_mesh& result);
+    bool read_mesh_normals(const json& normals, std::size_t position_numbers,
+                           explicit_mesh& result);
     std::optional<mesh> read_reference(const json& value);
     std::optional<std::uint32_t> read_index(const json& value, std::size_t vertex_count);
     std::optional<glm::dmat4> read_transform(const json& value);
@@ -1051,26 +1058,7 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
                   "required: the vertex positions x0, y0, z0, x1, ...");
         return std::nullopt;
     }
-    {
-        auto scope = at("positions");
-        if (!expect_array(*positions)) {
-            return std::nullopt;
-        }
-        if (positions->size() % 3 != 0) {
-            report(error_code::invalid_value,
-                   "holds " + std::to_string(positions->size()) +
-                       " numbers, not a multiple of 3 (x, y, z per vertex)");
-            return std::nullopt;
-        }
-        result.positions.reserve(positions->size());
-        for (std::size_t i = 0; i < positions->size() && !full(); ++i) {
-            auto element = at(i);
-            if (const auto v = number((*positions)[i])) {
-                result.positions.push_back(*v);
-            }
-        }
-    }
-    if (!clean_since(start)) {
+    if (!read_mesh_positions(*positions, result) || !clean_since(start)) {
         return std::nullopt;
     }
     // Vertex indices fit in 32 bits, as the renderer draws them.
@@ -1078,7 +1066,6 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
         report_at("positions", error_code::too_large, "more than 2^32 vertices");
         return std::nullopt;
     }
-    const std::size_t vertex_count = result.vertex_count();
 
     const json* faces = field(value, "faces");
     const json* triangles = field(value, "triangles");
@@ -1091,96 +1078,135 @@ std::optional<mesh> scene_reader::read_explicit_mesh(const json& value) {
                   "required: faces (polygons of vertex indices) or triangles");
         return std::nullopt;
     }
-    if (faces) {
-        auto scope = at("faces");
-        if (!expect_array(*faces)) {
-            return std::nullopt;
-        }
-        result.face_sizes.reserve(faces->size());
-        for (std::size_t f = 0; f < faces->size() && !full(); ++f) {
-            auto face_scope = at(f);
-            const json& face = (*faces)[f];
-            if (!expect_array(face)) {
-                continue;
-            }
-            if (face.size() < 3) {
-                report(error_code::invalid_value,
-                       "a face needs at least 3 vertices, got " + std::to_string(face.size()));
-                continue;
-            }
-            if (face.size() > bounds_.max_face_vertices) {
-                report(error_code::too_large,
-                       "a face of " + std::to_string(face.size()) + " vertices, past " +
-                           limit_text("max_face_vertices", bounds_.max_face_vertices));
-                continue;
-            }
-            result.face_sizes.push_back(static_cast<std::uint32_t>(face.size()));
-            for (std::size_t k = 0; k < face.size() && !full(); ++k) {
-                auto index_scope = at(k);
-                if (const auto index = read_index(face[k], vertex_count)) {
-                    result.indices.push_back(*index);
-                }
-            }
-        }
-    } else {
-        auto scope = at("triangles");
-        if (!expect_array(*triangles)) {
-            return std::nullopt;
-        }
-        if (triangles->size() % 3 != 0) {
-            report(error_code::invalid_value,
-                   "holds " + std::to_string(triangles->size()) + " indices, not a multiple of 3");
-            return std::nullopt;
-        }
-        result.indices.reserve(triangles->size());
-        for (std::size_t k = 0; k < triangles->size() && !full(); ++k) {
-            auto index_scope = at(k);
-            if (const auto index = read_index((*triangles)[k], vertex_count)) {
-                result.indices.push_back(*index);
-            }
-        }
-        result.face_sizes.assign(triangles->size() / 3, 3);
+    if (!(faces ? read_mesh_faces(*faces, result) : read_mesh_triangles(*triangles, result))) {
+        return std::nullopt;
     }
 
     optional_field(value, "normals_mode", result.mode,
                    [&](const json& v) { return one_of(v, normals_mode_names); });
     if (const json* normals = field(value, "normals")) {
-        auto scope = at("normals");
-        if (result.mode == normals_mode::flat) {
-            report(error_code::invalid_value,
-                   "flat normals are computed per face; give normals with normals_mode "
-                   "\"smooth\" only");
+        if (!read_mesh_normals(*normals, positions->size(), result)) {
             return std::nullopt;
         }
-        if (!expect_array(*normals)) {
-            return std::nullopt;
-        }
-        if (normals->size() != positions->size()) {
-            report(error_code::invalid_value, "holds " + std::to_string(normals->size()) +
-                                                  " numbers; one normal per " + "position needs " +
-                                                  std::to_string(positions->size()));
-            return std::nullopt;
-        }
-        std::vector<double> given;
-        given.reserve(normals->size());
-        const std::size_t normals_start = mark();
-        for (std::size_t i = 0; i < normals->size() && !full(); ++i) {
-            auto element = at(i);
-            if (const auto v = number((*normals)[i])) {
-                given.push_back(*v);
-            }
-        }
-        if (clean_since(normals_start)) {
-            for (std::size_t n = 0; n < vertex_count && !full(); ++n) {
-                if (!unit_direction({given[3 * n], given[3 * n + 1], given[3 * n + 2]})) {
-                    report_at(3 * n, error_code::invalid_value,
-                              "normal " + std::to_string(n) + " is zero");
-                }
-            }
-        }
-        result.normals = std::move(given);
     }
     return clean_since(start) ? std::optional<mesh>(std::move(result)) : std::nullopt;
+}
+
+bool scene_reader::read_mesh_positions(const json& positions, explicit_mesh& result) {
+    auto scope = at("positions");
+    if (!expect_array(positions)) {
+        return false;
+    }
+    if (positions.size() % 3 != 0) {
+        report(error_code::invalid_value, "holds " + std::to_string(positions.size()) +
+                                              " numbers, not a multiple of 3 (x, y, z per vertex)");
+        return false;
+    }
+    result.positions.reserve(positions.size());
+    for (std::size_t i = 0; i < positions.size() && !full(); ++i) {
+        auto element = at(i);
+        if (const auto v = number(positions[i])) {
+            result.positions.push_back(*v);
+        }
+    }
+    return true;
+}
+
+bool scene_reader::read_mesh_faces(const json& faces, explicit_mesh& result) {
+    auto scope = at("faces");
+    if (!expect_array(faces)) {
+        return false;
+    }
+    const std::size_t vertex_count = result.vertex_count();
+    result.face_sizes.reserve(faces.size());
+    for (std::size_t f = 0; f < faces.size() && !full(); ++f) {
+        auto face_scope = at(f);
+        const json& face = faces[f];
+        if (!expect_array(face)) {
+            continue;
+        }
+        if (face.size() < 3) {
+            report(error_code::invalid_value,
+                   "a face needs at least 3 vertices, got " + std::to_string(face.size()));
+            continue;
+        }
+        if (face.size() > bounds_.max_face_vertices) {
+            report(error_code::too_large,
+                   "a face of " + std::to_string(face.size()) + " vertices, past " +
+                       limit_text("max_face_vertices", bounds_.max_face_vertices));
+            continue;
+        }
+        result.face_sizes.push_back(static_cast<std::uint32_t>(face.size()));
+        for (std::size_t k = 0; k < face.size() && !full(); ++k) {
+            auto index_scope = at(k);
+            if (const auto index = read_index(face[k], vertex_count)) {
+                result.indices.push_back(*index);
+            }
+        }
+    }
+    return true;
+}
+
+bool scene_reader::read_mesh_triangles(const json& triangles, explicit_mesh& result) {
+    auto scope = at("triangles");
+    if (!expect_array(triangles)) {
+        return false;
+    }
+    if (triangles.size() % 3 != 0) {
+        report(error_code::invalid_value,
+               "holds " + std::to_string(triangles.size()) + " indices, not a multiple of 3");
+        return false;
+    }
+    const std::size_t vertex_count = result.vertex_count();
+    result.indices.reserve(triangles.size());
+    for (std::size_t k = 0; k < triangles.size() && !full(); ++k) {
+        auto index_scope = at(k);
+        if (const auto index = read_index(triangles[k], vertex_count)) {
+            result.indices.push_back(*index);
+        }
+    }
+    result.face_sizes.assign(triangles.size() / 3, 3);
+    return true;
+}
+
+bool scene_reader::read_mesh_normals(const json& normals, std::size_t position_numbers,
+                                     explicit_mesh& result) {
+    auto scope = at("normals");
+    if (result.mode == normals_mode::flat) {
+        report(error_code::invalid_value,
+               "flat normals are computed per face; give normals with normals_mode "
+               "\"smooth\" only");
+        return false;
+    }
+    if (!expect_array(normals)) {
+        return false;
+    }
+    if (normals.size() != position_numbers) {
+        report(error_code::invalid_value, "holds " + std::to_string(normals.size()) +
+                                              " numbers; one normal per " + "position needs " +
+                                              std::to_string(position_numbers));
+        return false;
+    }
+    std::vector<double> given;
+    given.reserve(normals.size());
+    const std::size_t normals_start = mark();
+    for (std::size_t i = 0; i < normals.size() && !full(); ++i) {
+        auto element = at(i);
+        if (const auto v = number(normals[i])) {
+            given.push_back(*v);
+        }
+    }
+    if (clean_since(normals_start)) {
+        const std::size_t vertex_count = result.vertex_count();
+        for (std::size_t n = 0; n < vertex_count && !full(); ++n) {
+            if (!unit_direction({given[3 * n], given[3 * n + 1], given[3 * n + 2]})) {
+                report_at(3 * n, error_code::invalid_value,
+                          "normal " + std::to_string(n) + " is zero");
+            }
+        }
+    }
+    result.normals = std::move(given);
+    return true;
 }
 
 std::optional<mesh> scene_reader::read_reference(const json& value) {

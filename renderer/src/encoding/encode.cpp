@@ -162,6 +162,59 @@ bool wants_float_samples(image_format format) {
     return format == image_format::exr;
 }
 
+namespace {
+
+// EXR and TIFF through OpenImageIO's writers, into `result` (its bytes, or its error).
+void encode_with_openimageio(const image& picture, image_format format,
+                             protocol::compression_preset compression, encoded_image& result) {
+    const format_entry& target = entry(format);
+    OIIO::Filesystem::IOVecOutput memory(result.bytes);
+    auto output = OIIO::ImageOutput::create(target.extension, &memory);
+    if (!output) {
+        result.error =
+            "OpenImageIO has no writer for " + std::string(target.name) + ": " + OIIO::geterror();
+        return;
+    }
+    const OIIO::TypeDesc sample_type =
+        picture.is_float() ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
+    OIIO::ImageSpec spec(static_cast<int>(picture.width), static_cast<int>(picture.height),
+                         static_cast<int>(picture.channels),
+                         format == image_format::exr ? OIIO::TypeDesc::HALF
+                                                     : OIIO::TypeDesc::UINT8);
+    if (picture.channels == 4) {
+        spec.alpha_channel = 3;
+        if (!picture.premultiplied_alpha) {
+            // Straight samples: without this OpenImageIO would divide the colour by alpha a
+            // second time on the way out (its PNG and TIFF writers expect associated alpha).
+            spec.attribute("oiio:UnassociatedAlpha", 1);
+        }
+    }
+    // The attribute holds a pointer to the proxy: its value is the address of that pointer.
+    OIIO::Filesystem::IOProxy* proxy = &memory;
+    spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    if (format == image_format::exr) {
+        spec.attribute("compression",
+                       compression == protocol::compression_preset::fast ? "zip" : "piz");
+    } else {
+        spec.attribute("compression", "zip");
+    }
+    // No timestamps or software tags: identical images must give identical bytes.
+    if (!output->open(std::string(target.extension), spec)) {
+        result.error =
+            "cannot open the " + std::string(target.name) + " writer: " + output->geterror();
+        return;
+    }
+    const void* samples = picture.is_float()
+                              ? static_cast<const void*>(picture.samples_float.data())
+                              : static_cast<const void*>(picture.samples_8bit.data());
+    if (!output->write_image(sample_type, samples) || !output->close()) {
+        result.error = "writing " + std::string(target.name) + " failed: " + output->geterror();
+        result.bytes.clear();
+    }
+}
+
+} // namespace
+
 encoded_image encode(const image& picture, image_format format,
                      protocol::compression_preset compression) {
     return encode(picture, format,
@@ -204,50 +257,7 @@ encoded_image encode(const image& picture, image_format format,
         result.error = std::move(png_file.error);
         return result;
     }
-    const format_entry& target = entry(format);
-    OIIO::Filesystem::IOVecOutput memory(result.bytes);
-    auto output = OIIO::ImageOutput::create(target.extension, &memory);
-    if (!output) {
-        result.error =
-            "OpenImageIO has no writer for " + std::string(target.name) + ": " + OIIO::geterror();
-        return result;
-    }
-    const OIIO::TypeDesc sample_type =
-        picture.is_float() ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
-    OIIO::ImageSpec spec(static_cast<int>(picture.width), static_cast<int>(picture.height),
-                         static_cast<int>(picture.channels),
-                         format == image_format::exr ? OIIO::TypeDesc::HALF
-                                                     : OIIO::TypeDesc::UINT8);
-    if (picture.channels == 4) {
-        spec.alpha_channel = 3;
-        if (!picture.premultiplied_alpha) {
-            // Straight samples: without this OpenImageIO would divide the colour by alpha a
-            // second time on the way out (its PNG and TIFF writers expect associated alpha).
-            spec.attribute("oiio:UnassociatedAlpha", 1);
-        }
-    }
-    // The attribute holds a pointer to the proxy: its value is the address of that pointer.
-    OIIO::Filesystem::IOProxy* proxy = &memory;
-    spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    if (format == image_format::exr) {
-        spec.attribute("compression",
-                       compression == protocol::compression_preset::fast ? "zip" : "piz");
-    } else {
-        spec.attribute("compression", "zip");
-    }
-    // No timestamps or software tags: identical images must give identical bytes.
-    if (!output->open(std::string(target.extension), spec)) {
-        result.error =
-            "cannot open the " + std::string(target.name) + " writer: " + output->geterror();
-        return result;
-    }
-    const void* samples = picture.is_float()
-                              ? static_cast<const void*>(picture.samples_float.data())
-                              : static_cast<const void*>(picture.samples_8bit.data());
-    if (!output->write_image(sample_type, samples) || !output->close()) {
-        result.error = "writing " + std::string(target.name) + " failed: " + output->geterror();
-        result.bytes.clear();
-    }
+    encode_with_openimageio(picture, format, compression, result);
     return result;
 }
 

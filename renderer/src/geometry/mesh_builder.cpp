@@ -82,17 +82,15 @@ private:
     int fine_ = 0;
 };
 
-} // namespace
+// The faces that have area, with their Newell vectors and their triangles (in face-local
+// corner numbers); a face of no area, or one ear clipping finds nothing in, is left out.
+struct kept_faces {
+    std::vector<kept_face> faces;
+    std::vector<local_triangle> triangles;
+};
 
-mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
-                              const stop_predicate& should_stop) {
-    stop_poll poll(should_stop);
-    const std::size_t vertex_count = shape.vertex_count();
-    std::vector<glm::dvec3> positions(vertex_count);
-    for (std::size_t v = 0; v < vertex_count; ++v) {
-        positions[v] = {shape.positions[3 * v], shape.positions[3 * v + 1],
-                        shape.positions[3 * v + 2]};
-    }
+// The mesh's indices and normals hold to its positions, or std::invalid_argument.
+void check_explicit_mesh(const protocol::explicit_mesh& shape, std::size_t vertex_count) {
     std::size_t total = 0;
     for (const std::uint32_t size : shape.face_sizes) {
         total += size;
@@ -108,10 +106,12 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
     if (shape.normals && shape.normals->size() != shape.positions.size()) {
         throw std::invalid_argument("explicit mesh: not one normal per position");
     }
-    const normal_frame frame(positions, shape);
+}
 
-    std::vector<kept_face> faces;
-    std::vector<local_triangle> triangles;
+kept_faces keep_faces(const protocol::explicit_mesh& shape,
+                      const std::vector<glm::dvec3>& positions, stop_poll& poll) {
+    const normal_frame frame(positions, shape);
+    kept_faces kept;
     std::vector<glm::dvec3> corners;  // in the normal frame
     std::vector<glm::dvec3> original; // as given, for triangulation
     std::size_t first = 0;
@@ -132,9 +132,9 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
         const double tolerance =
             zero_area_factor * static_cast<double>(size) * DBL_EPSILON * extent * extent;
         if (detail::max_abs(m) > tolerance) {
-            const std::size_t before = triangles.size();
+            const std::size_t before = kept.triangles.size();
             if (size == 3) {
-                triangles.push_back({0, 1, 2});
+                kept.triangles.push_back({0, 1, 2});
             } else {
                 // The given coordinates, not the frame's: triangulate_polygon judges what
                 // counts as straight by the rounding of their actual magnitude.
@@ -143,35 +143,45 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
                     original[k] = positions[idx[k]];
                 }
                 const std::vector<local_triangle> split = triangulate_polygon(original, m);
-                triangles.insert(triangles.end(), split.begin(), split.end());
+                kept.triangles.insert(kept.triangles.end(), split.begin(), split.end());
             }
-            if (triangles.size() > before) {
-                faces.push_back({first, size, m, before, triangles.size() - before});
+            if (kept.triangles.size() > before) {
+                kept.faces.push_back({first, size, m, before, kept.triangles.size() - before});
             }
         }
         first += size;
     }
+    return kept;
+}
 
+// Flat: each face's corners its own vertices, with the face's normal.
+mesh_data flat_mesh(const protocol::explicit_mesh& shape, const std::vector<glm::dvec3>& positions,
+                    const kept_faces& kept, stop_poll& poll) {
     mesh_data mesh;
-    if (shape.mode == protocol::normals_mode::flat) {
-        for (const kept_face& f : faces) {
-            poll.step(f.size);
-            const glm::dvec3 normal = detail::safe_normalize(f.newell);
-            const auto base = static_cast<std::uint32_t>(mesh.positions.size());
-            for (std::uint32_t k = 0; k < f.size; ++k) {
-                mesh.positions.push_back(positions[shape.indices[f.first + k]]);
-                mesh.normals.push_back(normal);
-            }
-            for (std::size_t t = 0; t < f.triangle_count; ++t) {
-                for (const std::uint32_t k : triangles[f.first_triangle + t]) {
-                    mesh.indices.push_back(base + k);
-                }
+    for (const kept_face& f : kept.faces) {
+        poll.step(f.size);
+        const glm::dvec3 normal = detail::safe_normalize(f.newell);
+        const auto base = static_cast<std::uint32_t>(mesh.positions.size());
+        for (std::uint32_t k = 0; k < f.size; ++k) {
+            mesh.positions.push_back(positions[shape.indices[f.first + k]]);
+            mesh.normals.push_back(normal);
+        }
+        for (std::size_t t = 0; t < f.triangle_count; ++t) {
+            for (const std::uint32_t k : kept.triangles[f.first_triangle + t]) {
+                mesh.indices.push_back(base + k);
             }
         }
-        return mesh;
     }
+    return mesh;
+}
 
-    // Smooth: sum each kept face's Newell vector once into each of its vertices.
+// Smooth: a vertex per position that a kept face uses, its normal the given one or the sum of
+// its faces' Newell vectors, each face's counted once.
+mesh_data smooth_mesh(const protocol::explicit_mesh& shape,
+                      const std::vector<glm::dvec3>& positions, const kept_faces& kept,
+                      stop_poll& poll) {
+    const std::size_t vertex_count = positions.size();
+    const std::vector<kept_face>& faces = kept.faces;
     std::vector<glm::dvec3> sums(vertex_count, glm::dvec3(0.0));
     std::vector<std::uint32_t> last_face(vertex_count, none);
     std::vector<std::uint32_t> first_face(vertex_count, none);
@@ -190,6 +200,7 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
             sums[v] += f.newell;
         }
     }
+    mesh_data mesh;
     std::vector<std::uint32_t> remap(vertex_count, none);
     for (std::size_t v = 0; v < vertex_count; ++v) {
         poll.step();
@@ -212,12 +223,29 @@ mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
     }
     for (const kept_face& f : faces) {
         for (std::size_t t = 0; t < f.triangle_count; ++t) {
-            for (const std::uint32_t k : triangles[f.first_triangle + t]) {
+            for (const std::uint32_t k : kept.triangles[f.first_triangle + t]) {
                 mesh.indices.push_back(remap[shape.indices[f.first + k]]);
             }
         }
     }
     return mesh;
+}
+
+} // namespace
+
+mesh_data build_explicit_mesh(const protocol::explicit_mesh& shape,
+                              const stop_predicate& should_stop) {
+    stop_poll poll(should_stop);
+    const std::size_t vertex_count = shape.vertex_count();
+    std::vector<glm::dvec3> positions(vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        positions[v] = {shape.positions[3 * v], shape.positions[3 * v + 1],
+                        shape.positions[3 * v + 2]};
+    }
+    check_explicit_mesh(shape, vertex_count);
+    const kept_faces kept = keep_faces(shape, positions, poll);
+    return shape.mode == protocol::normals_mode::flat ? flat_mesh(shape, positions, kept, poll)
+                                                      : smooth_mesh(shape, positions, kept, poll);
 }
 
 mesh_data build_mesh(const protocol::mesh& shape, const stop_predicate& should_stop) {
