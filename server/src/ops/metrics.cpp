@@ -42,6 +42,18 @@ void write_sample(std::string& out, std::string_view name, std::string_view labe
     out.append(" ").append(value).append("\n");
 }
 
+// A metric of one unlabelled sample: its HELP and TYPE lines, then the sample.
+void write_single(std::string& out, std::string_view name, std::string_view type,
+                  std::string_view help, std::string_view value) {
+    write_header(out, name, type, help);
+    write_sample(out, name, "", value);
+}
+
+// The cache="NAME" label of halfway_cache_hits_total and halfway_cache_misses_total.
+std::string cache_label(std::string_view name) {
+    return "cache=\"" + std::string(name) + "\"";
+}
+
 // A label value in the exposition format: backslash, double quote and newline escaped.
 std::string escape_label(std::string_view value) {
     std::string escaped;
@@ -91,15 +103,14 @@ void append_heap_exposition(std::string& out) {
 #if defined(__GLIBC__)
     if constexpr (allocator_is_glibc_malloc) {
         const struct mallinfo2 heap = mallinfo2();
-        write_header(out, "halfway_heap_in_use_bytes", "gauge",
+        write_single(out, "halfway_heap_in_use_bytes", "gauge",
                      "Bytes allocated by malloc and not freed (glibc mallinfo2: uordblks + "
-                     "hblkhd).");
-        write_sample(out, "halfway_heap_in_use_bytes", "",
+                     "hblkhd).",
                      std::to_string(heap.uordblks + heap.hblkhd));
-        write_header(out, "halfway_heap_held_bytes", "gauge",
+        write_single(out, "halfway_heap_held_bytes", "gauge",
                      "Bytes malloc holds from the system, in use or free (glibc mallinfo2: "
-                     "arena + hblkhd).");
-        write_sample(out, "halfway_heap_held_bytes", "", std::to_string(heap.arena + heap.hblkhd));
+                     "arena + hblkhd).",
+                     std::to_string(heap.arena + heap.hblkhd));
     }
 #else
     (void)out;
@@ -120,27 +131,25 @@ std::string process_exposition() {
     const double ticks_per_second = static_cast<double>(sysconf(_SC_CLK_TCK));
     const double page_bytes = static_cast<double>(sysconf(_SC_PAGESIZE));
     std::string out;
-    write_header(out, "process_cpu_seconds_total", "counter",
-                 "Total user and system CPU time spent in seconds.");
-    write_sample(out, "process_cpu_seconds_total", "",
+    write_single(out, "process_cpu_seconds_total", "counter",
+                 "Total user and system CPU time spent in seconds.",
                  number_text((field(14) + field(15)) / ticks_per_second));
-    write_header(out, "process_virtual_memory_bytes", "gauge", "Virtual memory size in bytes.");
-    write_sample(out, "process_virtual_memory_bytes", "", number_text(field(23)));
-    write_header(out, "process_resident_memory_bytes", "gauge", "Resident memory size in bytes.");
-    write_sample(out, "process_resident_memory_bytes", "", number_text(field(24) * page_bytes));
+    write_single(out, "process_virtual_memory_bytes", "gauge", "Virtual memory size in bytes.",
+                 number_text(field(23)));
+    write_single(out, "process_resident_memory_bytes", "gauge", "Resident memory size in bytes.",
+                 number_text(field(24) * page_bytes));
     // The boot time, to which the process's start (in clock ticks since boot) is relative.
     std::istringstream machine_stat(file_text("/proc/stat"));
     for (std::string line; std::getline(machine_stat, line);) {
         if (line.starts_with("btime ")) {
-            write_header(out, "process_start_time_seconds", "gauge",
-                         "Start time of the process since unix epoch in seconds.");
-            write_sample(out, "process_start_time_seconds", "",
+            write_single(out, "process_start_time_seconds", "gauge",
+                         "Start time of the process since unix epoch in seconds.",
                          number_text(std::stod(line.substr(6)) + field(22) / ticks_per_second));
             break;
         }
     }
-    write_header(out, "process_threads", "gauge", "Number of OS threads in the process.");
-    write_sample(out, "process_threads", "", number_text(field(20)));
+    write_single(out, "process_threads", "gauge", "Number of OS threads in the process.",
+                 number_text(field(20)));
     std::error_code error;
     std::size_t open_fds = 0;
     // As the client libraries count: the listing's own descriptor included.
@@ -149,13 +158,12 @@ std::string process_exposition() {
         ++open_fds;
     }
     if (!error) {
-        write_header(out, "process_open_fds", "gauge", "Number of open file descriptors.");
-        write_sample(out, "process_open_fds", "", std::to_string(open_fds));
+        write_single(out, "process_open_fds", "gauge", "Number of open file descriptors.",
+                     std::to_string(open_fds));
     }
     rlimit descriptors{};
     if (getrlimit(RLIMIT_NOFILE, &descriptors) == 0) {
-        write_header(out, "process_max_fds", "gauge", "Maximum number of open file descriptors.");
-        write_sample(out, "process_max_fds", "",
+        write_single(out, "process_max_fds", "gauge", "Maximum number of open file descriptors.",
                      descriptors.rlim_cur == RLIM_INFINITY
                          ? std::string("+Inf")
                          : std::to_string(static_cast<std::uint64_t>(descriptors.rlim_cur)));
@@ -358,18 +366,18 @@ void metrics_registry::write_job_counts(std::string& out) const {
 }
 
 void metrics_registry::write_worker_counts(std::string& out) const {
-    write_header(out, "halfway_worker_restarts_total", "counter",
+    write_single(out, "halfway_worker_restarts_total", "counter",
                  "Render workers whose GL context was destroyed and created anew (context "
-                 "lost, failed canary).");
-    write_sample(out, "halfway_worker_restarts_total", "", std::to_string(worker_restarts_));
-    write_header(out, "halfway_worker_hangs_total", "counter",
+                 "lost, failed canary).",
+                 std::to_string(worker_restarts_));
+    write_single(out, "halfway_worker_hangs_total", "counter",
                  "Render workers whose render ran past --render-timeout-ms: each was marked not "
-                 "ready, its job failed, and a new thread with a new context took its place.");
-    write_sample(out, "halfway_worker_hangs_total", "", std::to_string(worker_hangs_));
-    write_header(out, "halfway_renders_stopped_total", "counter",
+                 "ready, its job failed, and a new thread with a new context took its place.",
+                 std::to_string(worker_hangs_));
+    write_single(out, "halfway_renders_stopped_total", "counter",
                  "Renders stopped part-way because their job ended meanwhile (deadline, client "
-                 "gone, DELETE); the worker went on to the next job.");
-    write_sample(out, "halfway_renders_stopped_total", "", std::to_string(renders_stopped_));
+                 "gone, DELETE); the worker went on to the next job.",
+                 std::to_string(renders_stopped_));
     write_header(out, "halfway_worker_faults_total", "counter",
                  "Exceptions a worker caught while handling a job, by stage (render, encode, "
                  "complete); each failed its job with render_failed and the worker went on.");
@@ -420,14 +428,13 @@ void metrics_registry::write_identity(std::string& out, const metrics_gauges& ga
 }
 
 void metrics_registry::write_shared_store(std::string& out, const metrics_gauges& gauges) const {
-    write_header(out, "halfway_jobs_claimed_total", "counter",
+    write_single(out, "halfway_jobs_claimed_total", "counter",
                  "Jobs this replica claimed from another replica that held them past "
-                 "--claim-after-ms without renewing its claim (it died or stalled).");
-    write_sample(out, "halfway_jobs_claimed_total", "", std::to_string(jobs_claimed_));
-    write_header(out, "halfway_jobs_deliveries_exhausted_total", "counter",
+                 "--claim-after-ms without renewing its claim (it died or stalled).",
+                 std::to_string(jobs_claimed_));
+    write_single(out, "halfway_jobs_deliveries_exhausted_total", "counter",
                  "Jobs this replica failed instead of rendering: handed to renderers "
-                 "--max-deliveries times already, none of which finished them.");
-    write_sample(out, "halfway_jobs_deliveries_exhausted_total", "",
+                 "--max-deliveries times already, none of which finished them.",
                  std::to_string(deliveries_exhausted_));
     write_header(out, "halfway_model_imports_total", "counter",
                  "Model bodies of POST /v1/meshes read by the importer process, by outcome: "
@@ -443,74 +450,79 @@ void metrics_registry::write_shared_store(std::string& out, const metrics_gauges
     write_histogram(out, "halfway_model_import_seconds",
                     "Wall time of each importer process, from its start to its end.",
                     model_import_);
-    write_header(out, "halfway_job_store_errors_total", "counter",
-                 "Round trips to the shared job store that failed (refused, reset, timed out).");
-    write_sample(out, "halfway_job_store_errors_total", "", std::to_string(job_store_errors_));
+    write_single(out, "halfway_job_store_errors_total", "counter",
+                 "Round trips to the shared job store that failed (refused, reset, timed out).",
+                 std::to_string(job_store_errors_));
     write_histogram(out, "halfway_job_store_round_trip_seconds",
                     "Round trips to the shared job store (a command or a pipeline).",
                     job_store_round_trip_);
     if (gauges.job_store_up) {
-        write_header(out, "halfway_job_store_up", "gauge",
-                     "1 while the shared job store can be reached, else 0.");
-        write_sample(out, "halfway_job_store_up", "", *gauges.job_store_up ? "1" : "0");
+        write_single(out, "halfway_job_store_up", "gauge",
+                     "1 while the shared job store can be reached, else 0.",
+                     *gauges.job_store_up ? "1" : "0");
     }
     if (gauges.job_stream_length) {
-        write_header(out, "halfway_job_stream_length", "gauge",
+        write_single(out, "halfway_job_stream_length", "gauge",
                      "Jobs queued or running over every replica (the shared stream's length), "
-                     "as last sampled (once a second).");
-        write_sample(out, "halfway_job_stream_length", "",
+                     "as last sampled (once a second).",
                      std::to_string(*gauges.job_stream_length));
     }
 }
 
 void metrics_registry::write_load_gauges(std::string& out, const metrics_gauges& gauges) const {
-    write_header(out, "halfway_connections", "gauge",
+    write_single(out, "halfway_connections", "gauge",
                  "Client connections being served (those refused past --max-connections not "
-                 "included).");
-    write_sample(out, "halfway_connections", "", std::to_string(connections_));
-    write_header(out, "halfway_queue_depth", "gauge", "Jobs waiting in the queue.");
-    write_sample(out, "halfway_queue_depth", "", std::to_string(gauges.queue_depth));
-    write_header(out, "halfway_busy_workers", "gauge", "Render workers running a job.");
-    write_sample(out, "halfway_busy_workers", "", std::to_string(gauges.busy_workers));
-    write_header(out, "halfway_ready_workers", "gauge",
-                 "Render workers whose context passed its last canary.");
-    write_sample(out, "halfway_ready_workers", "", std::to_string(gauges.ready_workers));
-    write_header(out, "halfway_result_store_bytes", "gauge",
-                 "Bytes charged by ended /v1/jobs jobs (images plus a fixed overhead each).");
-    write_sample(out, "halfway_result_store_bytes", "", std::to_string(gauges.result_store_bytes));
-    write_header(out, "halfway_stored_jobs", "gauge", "/v1/jobs records, live and ended.");
-    write_sample(out, "halfway_stored_jobs", "", std::to_string(gauges.stored_jobs));
+                 "included).",
+                 std::to_string(connections_));
+    write_single(out, "halfway_queue_depth", "gauge", "Jobs waiting in the queue.",
+                 std::to_string(gauges.queue_depth));
+    write_single(out, "halfway_busy_workers", "gauge", "Render workers running a job.",
+                 std::to_string(gauges.busy_workers));
+    write_single(out, "halfway_ready_workers", "gauge",
+                 "Render workers whose context passed its last canary.",
+                 std::to_string(gauges.ready_workers));
+    write_single(out, "halfway_result_store_bytes", "gauge",
+                 "Bytes charged by ended /v1/jobs jobs (images plus a fixed overhead each).",
+                 std::to_string(gauges.result_store_bytes));
+    write_single(out, "halfway_stored_jobs", "gauge", "/v1/jobs records, live and ended.",
+                 std::to_string(gauges.stored_jobs));
+}
+
+std::array<metrics_registry::cache_count, 5>
+metrics_registry::cache_counts(const metrics_gauges& gauges) const {
+    return {{{"program", program_cache_hits_, program_cache_misses_},
+             {"result", result_cache_hits_, result_cache_misses_},
+             {"flight", flight_joins_, flight_leads_},
+             {"mesh", gauges.mesh_cache_hits, gauges.mesh_cache_misses},
+             {"geometry", geometry_cache_hits_, geometry_cache_misses_}}};
 }
 
 void metrics_registry::write_cache_figures(std::string& out, const metrics_gauges& gauges) const {
-    write_header(out, "halfway_result_cache_bytes", "gauge",
-                 "Bytes charged by the /v1/render result cache (images, keys, overhead).");
-    write_sample(out, "halfway_result_cache_bytes", "", std::to_string(gauges.result_cache_bytes));
+    write_single(out, "halfway_result_cache_bytes", "gauge",
+                 "Bytes charged by the /v1/render result cache (images, keys, overhead).",
+                 std::to_string(gauges.result_cache_bytes));
 
-    write_header(out, "halfway_mesh_cache_bytes", "gauge",
-                 "Bytes charged by the parsed-mesh cache (mesh text, arrays, overhead).");
-    write_sample(out, "halfway_mesh_cache_bytes", "", std::to_string(gauges.mesh_cache_bytes));
-    write_header(out, "halfway_geometry_cache_bytes", "gauge",
-                 "Bytes charged by the workers' uploaded-geometry caches, all workers together.");
-    write_sample(out, "halfway_geometry_cache_bytes", "",
+    write_single(out, "halfway_mesh_cache_bytes", "gauge",
+                 "Bytes charged by the parsed-mesh cache (mesh text, arrays, overhead).",
+                 std::to_string(gauges.mesh_cache_bytes));
+    write_single(out, "halfway_geometry_cache_bytes", "gauge",
+                 "Bytes charged by the workers' uploaded-geometry caches, all workers together.",
                  std::to_string(gauges.geometry_cache_bytes));
 
-    write_header(out, "halfway_mesh_store_bytes", "gauge",
+    write_single(out, "halfway_mesh_store_bytes", "gauge",
                  "Bytes charged by the meshes POST /v1/meshes stored (arrays plus a fixed "
-                 "overhead each), at most --mesh-store-bytes.");
-    write_sample(out, "halfway_mesh_store_bytes", "", std::to_string(gauges.mesh_store_bytes));
-    write_header(out, "halfway_mesh_store_entries", "gauge", "Meshes in the mesh store.");
-    write_sample(out, "halfway_mesh_store_entries", "", std::to_string(gauges.mesh_store_entries));
-    write_header(out, "halfway_mesh_store_hits_total", "counter",
-                 "Mesh lookups (a scene's {\"ref\"}, GET /v1/meshes/{id}) that found the mesh.");
-    write_sample(out, "halfway_mesh_store_hits_total", "", std::to_string(gauges.mesh_store_hits));
-    write_header(out, "halfway_mesh_store_misses_total", "counter",
-                 "Mesh lookups that did not find the mesh (unknown_mesh, or 404).");
-    write_sample(out, "halfway_mesh_store_misses_total", "",
+                 "overhead each), at most --mesh-store-bytes.",
+                 std::to_string(gauges.mesh_store_bytes));
+    write_single(out, "halfway_mesh_store_entries", "gauge", "Meshes in the mesh store.",
+                 std::to_string(gauges.mesh_store_entries));
+    write_single(out, "halfway_mesh_store_hits_total", "counter",
+                 "Mesh lookups (a scene's {\"ref\"}, GET /v1/meshes/{id}) that found the mesh.",
+                 std::to_string(gauges.mesh_store_hits));
+    write_single(out, "halfway_mesh_store_misses_total", "counter",
+                 "Mesh lookups that did not find the mesh (unknown_mesh, or 404).",
                  std::to_string(gauges.mesh_store_misses));
-    write_header(out, "halfway_mesh_store_evictions_total", "counter",
-                 "Meshes pushed out of the mesh store, least recently used first, to make room.");
-    write_sample(out, "halfway_mesh_store_evictions_total", "",
+    write_single(out, "halfway_mesh_store_evictions_total", "counter",
+                 "Meshes pushed out of the mesh store, least recently used first, to make room.",
                  std::to_string(gauges.mesh_store_evictions));
 
     write_header(out, "halfway_cache_hits_total", "counter",
@@ -519,32 +531,21 @@ void metrics_registry::write_cache_figures(std::string& out, const metrics_gauge
                  "an identical render in flight; mesh: an explicit mesh "
                  "taken parsed from the mesh cache; geometry: an object drawn from geometry "
                  "its worker had uploaded.");
-    write_sample(out, "halfway_cache_hits_total", "cache=\"program\"",
-                 std::to_string(program_cache_hits_));
-    write_sample(out, "halfway_cache_hits_total", "cache=\"result\"",
-                 std::to_string(result_cache_hits_));
-    write_sample(out, "halfway_cache_hits_total", "cache=\"flight\"",
-                 std::to_string(flight_joins_));
-    write_sample(out, "halfway_cache_hits_total", "cache=\"mesh\"",
-                 std::to_string(gauges.mesh_cache_hits));
-    write_sample(out, "halfway_cache_hits_total", "cache=\"geometry\"",
-                 std::to_string(geometry_cache_hits_));
+    const auto caches = cache_counts(gauges);
+    for (const auto& cache : caches) {
+        write_sample(out, "halfway_cache_hits_total", cache_label(cache.name),
+                     std::to_string(cache.hits));
+    }
     write_header(out, "halfway_cache_misses_total", "counter",
                  "Cache misses; program: a render had to compile its shader program; result: a "
                  "/v1/render had to be rendered; flight: a /v1/render that led its own render; "
                  "mesh: an explicit "
                  "mesh of at least 64 KiB of text parsed; geometry: an object's mesh built and "
                  "uploaded.");
-    write_sample(out, "halfway_cache_misses_total", "cache=\"program\"",
-                 std::to_string(program_cache_misses_));
-    write_sample(out, "halfway_cache_misses_total", "cache=\"result\"",
-                 std::to_string(result_cache_misses_));
-    write_sample(out, "halfway_cache_misses_total", "cache=\"flight\"",
-                 std::to_string(flight_leads_));
-    write_sample(out, "halfway_cache_misses_total", "cache=\"mesh\"",
-                 std::to_string(gauges.mesh_cache_misses));
-    write_sample(out, "halfway_cache_misses_total", "cache=\"geometry\"",
-                 std::to_string(geometry_cache_misses_));
+    for (const auto& cache : caches) {
+        write_sample(out, "halfway_cache_misses_total", cache_label(cache.name),
+                     std::to_string(cache.misses));
+    }
 }
 
 std::string metrics_registry::exposition(const metrics_gauges& gauges) const {

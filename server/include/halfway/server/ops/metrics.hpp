@@ -134,6 +134,14 @@ private:
         void observe_ms(double ms);
     };
     // The _bucket, _sum and _count samples of one histogram; `labels` (`route="/v1/render"`)
+    // One cache's row of halfway_cache_hits_total and halfway_cache_misses_total.
+    struct cache_count {
+        std::string_view name;
+        std::uint64_t hits = 0;
+        std::uint64_t misses = 0;
+    };
+    // Every cache's row, in the order the exposition writes them; called under mutex_.
+    std::array<cache_count, 5> cache_counts(const metrics_gauges& gauges) const;
     // The steps of exposition(), in the order they write; each is called under mutex_.
     void write_request_counts(std::string& out) const;
     void write_job_counts(std::string& out) const;
