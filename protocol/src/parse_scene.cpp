@@ -358,6 +358,8 @@ private:
                                       std::size_t index);
     std::optional<mesh> read_mesh(const json& value);
     std::optional<mesh> read_primitive(std::string_view kind, const json& value);
+    // A plane's "divisions": [x, z], each a whole number >= 1.
+    void read_plane_divisions(const json& divisions, plane& p);
     std::optional<mesh> read_explicit_mesh(const json& value);
     // The parts of an explicit mesh, each under its own key's pointer; false where the mesh
     // cannot be read on (the fault reported).
@@ -981,20 +983,7 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
             return s ? std::optional(glm::dvec2((*s)[0], (*s)[1])) : std::nullopt;
         });
         if (const json* divisions = field(value, "divisions")) {
-            auto scope = at("divisions");
-            if (expect_array(*divisions)) {
-                if (divisions->size() != 2) {
-                    report(error_code::invalid_value,
-                           "expected 2 integers, got " + std::to_string(divisions->size()));
-                } else {
-                    for (std::size_t i = 0; i < 2; ++i) {
-                        auto element = at(i);
-                        if (const auto d = count((*divisions)[i], 1)) {
-                            (i == 0 ? p.divisions_x : p.divisions_z) = *d;
-                        }
-                    }
-                }
-            }
+            read_plane_divisions(*divisions, p);
         }
         return clean_since(start) ? checked_tessellation(p) : std::nullopt;
     }
@@ -1034,6 +1023,24 @@ std::optional<mesh> scene_reader::read_primitive(std::string_view kind, const js
     read_tessellation_count(value, "stacks", t.stacks, torus::min_stacks);
     read_auto_tessellation(value, t.slices, t.stacks);
     return clean_since(start) ? checked_tessellation(t) : std::nullopt;
+}
+
+void scene_reader::read_plane_divisions(const json& divisions, plane& p) {
+    auto scope = at("divisions");
+    if (!expect_array(divisions)) {
+        return;
+    }
+    if (divisions.size() != 2) {
+        report(error_code::invalid_value,
+               "expected 2 integers, got " + std::to_string(divisions.size()));
+        return;
+    }
+    for (std::size_t i = 0; i < 2; ++i) {
+        auto element = at(i);
+        if (const auto d = count(divisions[i], 1)) {
+            (i == 0 ? p.divisions_x : p.divisions_z) = *d;
+        }
+    }
 }
 
 std::optional<std::uint32_t> scene_reader::read_index(const json& value, std::size_t vertex_count) {
